@@ -1,0 +1,34 @@
+# Gillespie's rear-drive example car (Fundamentals of Vehicle Dynamics, ch. 2), in SI.
+# W 3950 lb (W_f 2100, W_r 1850), L 108 in, h 21 in, t 59 in, r 13 in, N_f 2.90,
+# K_phi_f 1150 ft-lb/deg, K_phi_r 280 ft-lb/deg, mu 0.62; solid rear axle, open differential.
+# The book gives no gearbox or inertias for this car: the ratios are a typical 1980s five-speed
+# and the inertias those of its 2500 lb example (non-driven wheels adding 27 lb, eq 2-9).
+/**:
+  ros__parameters:
+    vehicle:
+      mass_kg: 1791.69              # 3950 lb
+      wheelbase_m: 2.7432           # 108 in
+      cg_to_front_axle_m: 1.28479   # b = L W_r / W
+      cg_height_m: 0.5334           # 21 in
+      track_front_m: 1.4986         # 59 in
+      track_rear_m: 1.4986
+      tire_radius_m: 0.3302         # 13 in
+      roll_stiffness_front_nm_per_rad: 89335.0   # 1150 ft-lb/deg
+      roll_stiffness_rear_nm_per_rad: 21751.1    # 280 ft-lb/deg
+      wheel_inertia_kgm2: 0.63
+    drivetrain:
+      layout: rwd
+      front_axle: independent
+      rear_axle: solid
+      front_differential: open
+      rear_differential: open
+      torque_bias_ratio: 1.0
+      front_torque_fraction: 0.0
+      gear_ratios: [3.5, 2.14, 1.36, 1.0, 0.78]
+      gear_efficiencies: [0.95, 0.95, 0.96, 0.97, 0.96]
+      reverse_ratio: 3.39
+      final_drive_ratio: 2.9
+      engine_inertia_kgm2: 0.25
+      driveshaft_inertia_kgm2: 0.03
+    road:
+      friction_coefficient: 0.62

@@ -1,0 +1,116 @@
+"""Driveline kinematics and tractive effort (Gillespie ch. 2, eqs 2-8a and 2-9).
+
+Gear indices follow ``GearState.msg``: 1..N forward, 0 neutral, -1 reverse. Overall ratios are
+signed: a reverse gear has a negative ratio, so a positive engine torque drives backwards.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tract_estimator.core.errors import OperatingPointError
+from tract_estimator.core.params import DrivetrainParams, Layout, VehicleParams
+
+NEUTRAL = 0
+REVERSE = -1
+
+
+@dataclass(frozen=True, slots=True)
+class GearModel:
+    """What one gear does to torque, speed and inertia.
+
+    Attributes:
+        gear: Gear index (1..N forward, 0 neutral, -1 reverse).
+        overall_ratio: Signed N_tf = N_t N_f; 0 in neutral, negative in reverse.
+        efficiency: Combined transmission and final-drive efficiency eta_tf.
+        rotating_mass_kg: Effective mass M_r of the rotating parts reflected to the
+            ground in this gear, ``[(I_e + I_t) N_tf^2 + I_d N_f^2 + I_w] / r^2`` [kg]
+            (Gillespie eq 2-9); 0 in neutral, where the engine is decoupled.
+    """
+
+    gear: int
+    overall_ratio: float
+    efficiency: float
+    rotating_mass_kg: float
+
+    @property
+    def direction(self) -> int:
+        """+1 when positive torque drives forward, -1 in reverse, 0 in neutral."""
+        if self.overall_ratio > 0.0:
+            return 1
+        if self.overall_ratio < 0.0:
+            return -1
+        return 0
+
+
+def driven_wheel_count(layout: Layout) -> int:
+    """Number of wheels the engine drives: 2, or 4 for AWD."""
+    return 4 if layout is Layout.AWD else 2
+
+
+def rotating_mass_kg(vehicle: VehicleParams, drivetrain: DrivetrainParams,
+                     overall_ratio: float) -> float:
+    """Effective mass of the driveline's rotating parts at the ground [kg] (eq 2-9).
+
+    ``[(I_e + I_t) N_tf^2 + I_d N_f^2 + I_w] / r^2`` with I_w the inertia of all driven
+    wheels and their axle shafts.
+    """
+    final = drivetrain.final_drive_ratio
+    wheels = driven_wheel_count(drivetrain.layout) * vehicle.wheel_inertia_kgm2
+    bracket = (drivetrain.engine_inertia_kgm2 * overall_ratio**2
+               + drivetrain.driveshaft_inertia_kgm2 * final**2 + wheels)
+    return bracket / vehicle.tire_radius_m**2
+
+
+def gear_model(vehicle: VehicleParams, drivetrain: DrivetrainParams, gear: int) -> GearModel:
+    """The :class:`GearModel` of one gear index; raises OperatingPointError if it is unknown."""
+    final = drivetrain.final_drive_ratio
+    if gear == NEUTRAL:
+        return GearModel(gear=gear, overall_ratio=0.0, efficiency=1.0, rotating_mass_kg=0.0)
+    if gear == REVERSE:
+        ratio = -drivetrain.reverse_ratio * final
+        efficiency = drivetrain.reverse_efficiency
+    elif 1 <= gear <= drivetrain.gear_count:
+        ratio = drivetrain.gear_ratios[gear - 1] * final
+        efficiency = drivetrain.gear_efficiencies[gear - 1]
+    else:
+        raise OperatingPointError(
+            f'gear = {gear}: must be -1 (reverse), 0 (neutral) or 1..{drivetrain.gear_count}')
+    return GearModel(gear=gear, overall_ratio=ratio, efficiency=efficiency,
+                     rotating_mass_kg=rotating_mass_kg(vehicle, drivetrain, ratio))
+
+
+def engine_speed_radps(wheel_speed_radps: float, overall_ratio: float) -> float:
+    """Engine speed omega_e = N_t N_f omega_w [rad/s] (eq 2-8a)."""
+    return overall_ratio * wheel_speed_radps
+
+
+def wheel_speed_radps(engine_speed_radps: float, overall_ratio: float) -> float:
+    """Wheel speed omega_w = omega_e / (N_t N_f) [rad/s] (eq 2-8a); needs a gear engaged."""
+    return engine_speed_radps / overall_ratio
+
+
+def ideal_tractive_force_n(engine_torque_nm: float, gear: GearModel,
+                           tire_radius_m: float) -> float:
+    """Tractive force with inertial losses neglected, T_e N_tf eta_tf / r [N] (eq 2-9)."""
+    return engine_torque_nm * gear.overall_ratio * gear.efficiency / tire_radius_m
+
+
+def tractive_force_n(engine_torque_nm: float, gear: GearModel, tire_radius_m: float,
+                     accel_mps2: float) -> float:
+    """Tractive force at the ground, less what accelerates the rotating parts [N] (eq 2-9).
+
+    ``F_x = T_e N_tf eta_tf / r - M_r a_x`` with ``M_r`` the gear's rotating mass.
+    """
+    return (ideal_tractive_force_n(engine_torque_nm, gear, tire_radius_m)
+            - gear.rotating_mass_kg * accel_mps2)
+
+
+def engine_torque_for_force_nm(force_n: float, gear: GearModel, tire_radius_m: float,
+                               accel_mps2: float) -> float:
+    """Engine torque that puts ``force_n`` on the ground while accelerating at ``accel_mps2``.
+
+    Eq 2-9 solved for T_e: ``T_e = r (F_x + M_r a_x) / (N_tf eta_tf)`` [N m]. Needs a gear.
+    """
+    return (tire_radius_m * (force_n + gear.rotating_mass_kg * accel_mps2)
+            / (gear.overall_ratio * gear.efficiency))

@@ -1,0 +1,96 @@
+"""One evaluation of the whole model at an operating point: what the node publishes.
+
+This is the single function the node, offline replay and the prototyping loop call per
+wheel-speed sample. It is pure: the caller supplies the latest torque, gear and wheel speeds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tract_estimator.core.cap import accel_mps2, drive_force_n, torque_cap_nm, traction_margin
+from tract_estimator.core.limits import TractionLimit, traction_limit
+from tract_estimator.core.loads import WheelLoads, wheel_loads
+from tract_estimator.core.model import VehicleModel
+from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS, slip_ratios, vehicle_speed_mps
+
+STANDSTILL_SPEED_MPS = 0.05
+"""Below this speed the direction of travel is taken from the gear, not the wheels."""
+
+
+@dataclass(frozen=True, slots=True)
+class Estimate:
+    """The estimator's answer at one operating point.
+
+    Attributes:
+        speed_mps: Vehicle speed estimate [m/s], signed.
+        drive_force_n: Ground force the torque and gear put on the road if the tires grip [N].
+        transmitted_force_n: The drive force capped at the traction limit [N]: what the
+            tires can actually pass, used for load transfer.
+        accel_mps2: Longitudinal acceleration used for load transfer [m/s^2]:
+            ``(transmitted force - road load) / (M + M_nd)``.
+        limit: The traction limit in the engaged gear's direction.
+        margin: ``1 - drive_force_n / limit.force_n``.
+        torque_cap_nm: Largest engine torque within the limit in the engaged gear [N m];
+            ``inf`` in neutral.
+        cap_active: True when the engine torque exceeds the cap.
+        loads: Tire normal loads [N].
+        slip_ratio: Slip of each wheel, front_left, front_right, rear_left, rear_right.
+    """
+
+    speed_mps: float
+    drive_force_n: float
+    transmitted_force_n: float
+    accel_mps2: float
+    limit: TractionLimit
+    margin: float
+    torque_cap_nm: float
+    cap_active: bool
+    loads: WheelLoads
+    slip_ratio: tuple[float, float, float, float]
+
+
+def evaluate(model: VehicleModel, *, engine_torque_nm: float, gear: int,
+             wheel_speeds_radps: tuple[float, float, float, float],
+             friction_coefficient: float | None = None,
+             slip_speed_floor_mps: float = DEFAULT_SLIP_SPEED_FLOOR_MPS) -> Estimate:
+    """Evaluate loads, limit, margin, cap and slip at one operating point.
+
+    Args:
+        model: The vehicle.
+        engine_torque_nm: Transmission-input torque [N m].
+        gear: Gear index (1..N, 0 neutral, -1 reverse); OperatingPointError if unknown.
+        wheel_speeds_radps: Wheel speeds [rad/s], front_left, front_right, rear_left,
+            rear_right.
+        friction_coefficient: Peak mu; the model's road value when None.
+        slip_speed_floor_mps: Lowest speed used as the slip denominator [m/s].
+    """
+    gear_state = model.gear(gear)
+    radius = model.tire_radius_m
+    speed = vehicle_speed_mps(model.params.drivetrain.layout, wheel_speeds_radps, radius)
+    magnitude = abs(speed)
+    if magnitude >= STANDSTILL_SPEED_MPS:
+        travel = 1 if speed > 0.0 else -1
+    else:
+        travel = gear_state.direction or 1
+    force = drive_force_n(model, engine_torque_nm, gear_state, direction=travel,
+                          speed_mps=magnitude)
+    limit = traction_limit(model, friction_coefficient=friction_coefficient,
+                           direction=gear_state.direction, speed_mps=magnitude)
+    transmitted = force
+    if limit.direction * force > limit.direction * limit.force_n:
+        transmitted = limit.force_n
+    cap = torque_cap_nm(model, gear_state, limit, speed_mps=magnitude)
+    return Estimate(
+        speed_mps=speed,
+        drive_force_n=force,
+        transmitted_force_n=transmitted,
+        accel_mps2=accel_mps2(model, transmitted, direction=travel, speed_mps=magnitude),
+        limit=limit,
+        margin=traction_margin(force, limit.force_n),
+        torque_cap_nm=cap,
+        cap_active=engine_torque_nm > cap,
+        loads=wheel_loads(model, transmitted, direction=travel, speed_mps=magnitude),
+        slip_ratio=slip_ratios(wheel_speeds_radps, radius, speed,
+                               speed_floor_mps=slip_speed_floor_mps),
+    )

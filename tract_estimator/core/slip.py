@@ -1,0 +1,36 @@
+"""Vehicle speed and longitudinal wheel slip from the four wheel speeds.
+
+A wheel that already spins is seen here, not only predicted by the load model.
+"""
+
+from __future__ import annotations
+
+from tract_estimator.core.params import Layout
+
+DEFAULT_SLIP_SPEED_FLOOR_MPS = 0.5
+"""Below this speed the slip denominator is held constant, so slip stays finite at launch."""
+
+
+def vehicle_speed_mps(layout: Layout, wheel_speeds_radps: tuple[float, float, float, float],
+                      tire_radius_m: float) -> float:
+    """Vehicle speed estimate [m/s], signed, from wheel speeds in front_left.. order.
+
+    Rear drive: mean of the free-rolling front wheels; front drive: mean of the rear wheels.
+    With all four driven, the wheel of least speed magnitude, which under drive slips least.
+    """
+    front_left, front_right, rear_left, rear_right = wheel_speeds_radps
+    if layout is Layout.RWD:
+        return 0.5 * (front_left + front_right) * tire_radius_m
+    if layout is Layout.FWD:
+        return 0.5 * (rear_left + rear_right) * tire_radius_m
+    return min(wheel_speeds_radps, key=abs) * tire_radius_m
+
+
+def slip_ratios(wheel_speeds_radps: tuple[float, float, float, float], tire_radius_m: float,
+                speed_mps: float, *, speed_floor_mps: float = DEFAULT_SLIP_SPEED_FLOOR_MPS,
+                ) -> tuple[float, float, float, float]:
+    """Slip ratio of each wheel, in front_left, front_right, rear_left, rear_right order."""
+    denominator = max(abs(speed_mps), speed_floor_mps)
+    fl, fr, rl, rr = ((speed * tire_radius_m - speed_mps) / denominator
+                      for speed in wheel_speeds_radps)
+    return (fl, fr, rl, rr)
