@@ -1,0 +1,1 @@
+"""The ``tract`` command: one entry point, one module per subcommand."""

@@ -1,0 +1,48 @@
+"""Entry point of the ``tract`` command.
+
+Each subcommand lives in its own module exposing ``register(subparsers)``, which adds its parser
+and sets ``handler``, a function taking the parsed arguments and returning the exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+SUBCOMMAND_MODULES = (
+    'tract_estimator.cli.limits',
+)
+"""Modules that each register one subcommand, in the order ``--help`` lists them."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered."""
+    parser = argparse.ArgumentParser(
+        prog='tract',
+        description='Traction estimation for ROS 2: vehicle limits, the estimator node, '
+                    'bag replay and closed-loop prototyping. All commands read the same ROS '
+                    'parameter file (see config/).')
+    subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
+    for module_name in SUBCOMMAND_MODULES:
+        importlib.import_module(module_name).register(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``tract`` with ``argv`` (the process arguments when None); return the exit code."""
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    # `tract node` hands everything after it to rclpy untouched (--ros-args ...).
+    if arguments[:1] == ['node']:
+        from tract_estimator.ros.node import main as node_main
+
+        return node_main(['tract_estimator_node', *arguments[1:]])
+    parser = build_parser()
+    parsed = parser.parse_args(arguments)
+    handler = parsed.handler
+    return int(handler(parsed))
+
+
+if __name__ == '__main__':
+    sys.exit(main())
