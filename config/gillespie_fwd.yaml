@@ -1,7 +1,7 @@
 # Gillespie's front-drive example car with independent front suspension (ch. 2), in SI.
 # W 3100 lb (W_f 1950, W_r 1150), L 105 in, h 19 in, t 60 in, r 12.59 in, N_f 3.70,
-# K_phi_f 950 ft-lb/deg, K_phi_r 620 ft-lb/deg, mu 0.62. Gearbox and inertias are typical
-# values (the book gives none for this car).
+# K_phi_f 950 ft-lb/deg, K_phi_r 620 ft-lb/deg, mu 0.62. Gearbox, engine and driveshaft
+# inertias are typical values (the book gives none for this car; they change the cap only).
 /**:
   ros__parameters:
     vehicle:
@@ -14,7 +14,7 @@
       tire_radius_m: 0.319786       # 12.59 in
       roll_stiffness_front_nm_per_rad: 73798.5   # 950 ft-lb/deg
       roll_stiffness_rear_nm_per_rad: 48163.2    # 620 ft-lb/deg
-      wheel_inertia_kgm2: 0.63
+      wheel_inertia_kgm2: 0.0       # the book's a_x = F_x / M (eq 2-20) neglects wheel inertia
     drivetrain:
       layout: fwd
       front_axle: independent

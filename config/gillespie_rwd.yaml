@@ -2,7 +2,7 @@
 # W 3950 lb (W_f 2100, W_r 1850), L 108 in, h 21 in, t 59 in, r 13 in, N_f 2.90,
 # K_phi_f 1150 ft-lb/deg, K_phi_r 280 ft-lb/deg, mu 0.62; solid rear axle, open differential.
 # The book gives no gearbox or inertias for this car: the ratios are a typical 1980s five-speed
-# and the inertias those of its 2500 lb example (non-driven wheels adding 27 lb, eq 2-9).
+# and the engine and driveshaft inertias typical values (they change the torque cap only).
 /**:
   ros__parameters:
     vehicle:
@@ -15,7 +15,7 @@
       tire_radius_m: 0.3302         # 13 in
       roll_stiffness_front_nm_per_rad: 89335.0   # 1150 ft-lb/deg
       roll_stiffness_rear_nm_per_rad: 21751.1    # 280 ft-lb/deg
-      wheel_inertia_kgm2: 0.63
+      wheel_inertia_kgm2: 0.0       # the book's a_x = F_x / M (eq 2-20) neglects wheel inertia
     drivetrain:
       layout: rwd
       front_axle: independent

@@ -14,7 +14,7 @@ from tract_estimator.core.driveline import (
     engine_torque_for_force_nm,
     ideal_tractive_force_n,
 )
-from tract_estimator.core.limits import TractionLimit, traction_limit
+from tract_estimator.core.limits import TractionLimit
 from tract_estimator.core.model import VehicleModel
 
 
@@ -53,16 +53,6 @@ def torque_cap_nm(model: VehicleModel, gear: GearModel, limit: TractionLimit, *,
         return math.inf
     accel = accel_mps2(model, limit.force_n, direction=gear.direction, speed_mps=speed_mps)
     return engine_torque_for_force_nm(limit.force_n, gear, model.tire_radius_m, accel)
-
-
-def torque_caps_nm(model: VehicleModel, *, friction_coefficient: float | None = None,
-                   speed_mps: float = 0.0) -> list[float]:
-    """Torque cap [N m] of every forward gear, first gear first."""
-    limit = traction_limit(model, friction_coefficient=friction_coefficient, direction=1,
-                           speed_mps=speed_mps)
-    count = model.params.drivetrain.gear_count
-    return [torque_cap_nm(model, model.gear(gear), limit, speed_mps=speed_mps)
-            for gear in range(1, count + 1)]
 
 
 def traction_margin(drive_force_n: float, limit_force_n: float) -> float:

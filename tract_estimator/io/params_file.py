@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import cast
 
 import yaml
 
@@ -49,7 +50,8 @@ def _flatten(tree: Mapping[str, object], prefix: str = '') -> dict[str, object]:
     return flat
 
 
-def _sections(tree: Mapping[str, object], path: str = '') -> list[tuple[str, Mapping[str, object]]]:
+def _sections(tree: Mapping[str, object],
+              path: str = '') -> list[tuple[str, Mapping[str, object]]]:
     """Every ``ros__parameters`` block with the node path it is filed under."""
     found: list[tuple[str, Mapping[str, object]]] = []
     for key, value in tree.items():
@@ -171,15 +173,12 @@ def params_from_flat(flat: Mapping[str, object], *, source: str | None = None,
 
 
 def _float(values: Mapping[str, object], name: str) -> float:
-    value = values[name]
-    assert isinstance(value, float | int)  # noqa: S101 -- types were checked by the caller
-    return float(value)
+    # Types were checked against the schema before this is called.
+    return float(cast(float, values[name]))
 
 
 def _floats(values: Mapping[str, object], name: str) -> tuple[float, ...]:
-    value = values[name]
-    assert isinstance(value, list | tuple)  # noqa: S101 -- types were checked by the caller
-    return tuple(float(item) for item in value)
+    return tuple(float(item) for item in cast(list[float], values[name]))
 
 
 def _build(values: Mapping[str, object]) -> TractionParams:
