@@ -65,7 +65,7 @@ def limits_table(params: TractionParams, result: SteadyStateLimits) -> str:
         f'{drivetrain.rear_differential.value}, mass {params.vehicle.mass_kg:.1f} kg, '
         f'mu {limit.friction_coefficient:g}',
         '',
-        f'Traction limit     {limit.force_n:10.1f} N   ({n_to_lbf(limit.force_n):.1f} lb)',
+        f'Traction limit     {limit.force_n:10.1f} N   ({n_to_lbf(limit.force_n):.0f} lb)',
         f'Limited by         {limit.limited_by} ({limit.reason.value.replace("_", " ")})',
         f'Max acceleration   {result.max_accel_mps2:10.3f} m/s^2 '
         f'({result.max_accel_mps2 / STANDARD_GRAVITY_MPS2:.4f} g)',

@@ -52,7 +52,7 @@ class BatchEstimate:
 
 def _bound(numerator: FloatArray, denominator: FloatArray) -> FloatArray:
     """Vector form of ``limits._bound``: largest u with ``denominator u <= numerator``."""
-    with np.errstate(divide='ignore', invalid='ignore'):
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         ratio = numerator / denominator
     return np.where(numerator <= 0.0, 0.0, np.where(denominator <= 0.0, np.inf, ratio))
 
@@ -146,7 +146,7 @@ def evaluate_batch(model: VehicleModel, *, engine_torque_nm: npt.ArrayLike,
 
     transmitted = np.where(gear_direction * force > gear_direction * limit, limit, force)
     accel = (transmitted - road_load(travel)) / mass_t
-    with np.errstate(divide='ignore', invalid='ignore'):
+    with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         accel_limit = (limit - road_load(gear_direction)) / mass_t
         cap = radius * (limit + rotating * accel_limit) / (ratio * efficiency)
         margin = 1.0 - force / limit
