@@ -101,25 +101,30 @@ def traction_limit(model: VehicleModel, *, friction_coefficient: float | None = 
                              limited_by='none', reason=LimitReason.AXLE_FRICTION)
     static_front, slope_front, static_rear = _axle_loads_affine(model, direction, speed_mps)
     best = math.inf
-    limited_by = 'none'
-    reason = LimitReason.WHEEL_LIFT
+    # The binding constraint as (axle, reason); its name is formatted once, at the end.
+    binding: tuple[AxleModel, LimitReason] | None = None
     for axle, static, slope in ((model.front, static_front, slope_front),
                                 (model.rear, static_rear, -slope_front)):
         shift = abs(axle.lateral_shift_per_n)
         lift = _bound(0.5 * static, shift - 0.5 * slope)
         if lift < best:
-            best, limited_by, reason = lift, _light_wheel(axle, direction), LimitReason.WHEEL_LIFT
+            best, binding = lift, (axle, LimitReason.WHEEL_LIFT)
         share = axle.drive_share
         if share <= 0.0:
             continue
         total = _bound(mu * static, share - mu * slope)
         if total < best:
-            best, limited_by, reason = total, axle.name, LimitReason.AXLE_FRICTION
-        if math.isfinite(axle.bias_ratio):
+            best, binding = total, (axle, LimitReason.AXLE_FRICTION)
+        if axle.bias_ratio != math.inf:
             grip = mu * (1.0 + axle.bias_ratio)
             biased = _bound(grip * 0.5 * static, share - grip * (0.5 * slope - shift))
             if biased < best:
-                best, limited_by = biased, _light_wheel(axle, direction)
-                reason = LimitReason.WHEEL_FRICTION
+                best, binding = biased, (axle, LimitReason.WHEEL_FRICTION)
+    if binding is None:
+        limited_by, reason = 'none', LimitReason.WHEEL_LIFT
+    elif binding[1] is LimitReason.AXLE_FRICTION:
+        limited_by, reason = binding[0].name, binding[1]
+    else:
+        limited_by, reason = _light_wheel(binding[0], direction), binding[1]
     return TractionLimit(force_n=direction * best, direction=direction,
                          friction_coefficient=mu, limited_by=limited_by, reason=reason)
