@@ -1,0 +1,1 @@
+"""Tests of tract_estimator, laid out like the package they test."""
