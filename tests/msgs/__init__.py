@@ -1,0 +1,1 @@
+"""Tests of the interface package tract_estimator_msgs."""
