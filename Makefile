@@ -54,21 +54,26 @@ $(VENV_PYTHON):
 		"make setup PYTHON=/path/to/python3.11")'
 	$(PYTHON) -m venv $(VENV)
 
-# --no-deps and pip check: the environment is exactly requirements.txt, and complete.
+# --no-deps and pip check: the environment is exactly requirements.txt, and complete. Where
+# pip is configured with local package folders it warns once per package not in them: hidden.
+PIP_LOCAL_INDEX_NOISE := is ignored: it is neither a file nor a directory
 $(REQUIREMENTS_STAMP): requirements.txt tools/patch_wheel_cmake.py | $(VENV_PYTHON)
-	$(VENV_PYTHON) -m pip install --quiet --no-deps --requirement requirements.txt
+	$(VENV_PYTHON) -m pip install --quiet --no-deps --requirement requirements.txt \
+		2> >(grep -v "$(PIP_LOCAL_INDEX_NOISE)" >&2)
 	$(VENV_PYTHON) -m pip check
 	$(VENV_PYTHON) tools/patch_wheel_cmake.py $(VENV)
 	touch $@
 
-# Files of the previous install are removed first, so that a removed message leaves nothing.
+# A clean build, after removing the files of the previous install: rosidl leaves the code it
+# generated for a removed message in the build folder, and the install would copy it again.
 $(MSGS_STAMP): $(MSG_SOURCES) $(REQUIREMENTS_STAMP)
+	if [ -f $(MSG_BUILD_DIR)/install_manifest.txt ]; then \
+		tr '\n' '\0' < $(MSG_BUILD_DIR)/install_manifest.txt | xargs -0 rm -f; fi
+	rm -rf $(MSG_BUILD_DIR)
 	cmake -G Ninja -S msg_defs -B $(MSG_BUILD_DIR) --log-level=WARNING \
 		-DCMAKE_PREFIX_PATH=$(VENV) -DCMAKE_INSTALL_PREFIX=$(VENV) \
 		-DPython3_EXECUTABLE=$(VENV_PYTHON) -DBUILD_TESTING=OFF
 	cmake --build $(MSG_BUILD_DIR) -- --quiet
-	if [ -f $(MSG_BUILD_DIR)/install_manifest.txt ]; then \
-		tr '\n' '\0' < $(MSG_BUILD_DIR)/install_manifest.txt | xargs -0 rm -f; fi
 	cmake --install $(MSG_BUILD_DIR) > /dev/null
 	$(VENV_PYTHON) -c 'import tract_estimator_msgs.msg'
 	@echo 'tract_estimator_msgs installed into $(VENV)'
