@@ -66,6 +66,8 @@ $(REQUIREMENTS_STAMP): requirements.txt tools/patch_wheel_cmake.py | $(VENV_PYTH
 
 # A clean build, after removing the files of the previous install: rosidl leaves the code it
 # generated for a removed message in the build folder, and the install would copy it again.
+# Ninja runs its own jobs; under `make -j` it would fail to join make's jobserver, whose file
+# descriptors make keeps from recipes, hence the empty MAKEFLAGS.
 $(MSGS_STAMP): $(MSG_SOURCES) $(REQUIREMENTS_STAMP)
 	if [ -f $(MSG_BUILD_DIR)/install_manifest.txt ]; then \
 		tr '\n' '\0' < $(MSG_BUILD_DIR)/install_manifest.txt | xargs -0 rm -f; fi
@@ -73,7 +75,7 @@ $(MSGS_STAMP): $(MSG_SOURCES) $(REQUIREMENTS_STAMP)
 	cmake -G Ninja -S msg_defs -B $(MSG_BUILD_DIR) --log-level=WARNING \
 		-DCMAKE_PREFIX_PATH=$(VENV) -DCMAKE_INSTALL_PREFIX=$(VENV) \
 		-DPython3_EXECUTABLE=$(VENV_PYTHON) -DBUILD_TESTING=OFF
-	cmake --build $(MSG_BUILD_DIR) -- --quiet
+	MAKEFLAGS= cmake --build $(MSG_BUILD_DIR) -- --quiet
 	cmake --install $(MSG_BUILD_DIR) > /dev/null
 	$(VENV_PYTHON) -c 'import tract_estimator_msgs.msg'
 	@echo 'tract_estimator_msgs installed into $(VENV)'
