@@ -1,1 +1,1 @@
-"""Tests of tract_estimator."""
+"""Tests of tract_estimator, laid out like the package they test."""
