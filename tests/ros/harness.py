@@ -1,0 +1,192 @@
+"""Helpers of the node tests: isolated rclpy contexts, spinning executors, a probe node.
+
+Every context gets its own ROS domain (60..100, derived from the pid) and, unless a test asks
+for LOCALHOST, ``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF``: DDS never leaves the process or machine.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+import os
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from std_msgs.msg import Header
+from tract_estimator_msgs.msg import (
+    EngineTorque,
+    GearState,
+    TorqueCap,
+    TractionState,
+    WheelLoads,
+    WheelSpeeds,
+)
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+CONFIG_DIR = REPO_ROOT / 'config'
+RWD_CONFIG = CONFIG_DIR / 'gillespie_rwd.yaml'
+
+_domain_offsets = itertools.count()
+
+
+def unique_domain_id() -> int:
+    """A ROS domain id in 60..100 that differs between tests of one run and between runs."""
+    return 60 + (os.getpid() + 7 * next(_domain_offsets)) % 41
+
+
+def wait_until(predicate: Callable[[], bool], timeout_s: float = 5.0) -> bool:
+    """Poll ``predicate`` every 5 ms until it holds or ``timeout_s`` passes; its last value."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.005)
+    return predicate()
+
+
+def stamp(nanoseconds: int) -> Time:
+    """A builtin_interfaces/Time from integer nanoseconds."""
+    return Time(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+@dataclass
+class Probe:
+    """A test node that publishes the node's inputs and records its outputs.
+
+    Output subscriptions are reliable with a deep queue so that none is lost on the test side.
+    """
+
+    node: Node
+    depth: int = 2000
+    speeds_topic: str = 'wheel_speeds'
+    wheel_loads: list[WheelLoads] = field(default_factory=list)
+    traction_state: list[TractionState] = field(default_factory=list)
+    torque_cap: list[TorqueCap] = field(default_factory=list)
+    diagnostics: list[DiagnosticArray] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        """Create the input publishers and output subscriptions."""
+        node = self.node
+        self.torque_pub = node.create_publisher(EngineTorque, 'engine_torque',
+                                                qos_profile_sensor_data)
+        self.gear_pub = node.create_publisher(GearState, 'gear', qos_profile_sensor_data)
+        self.speeds_pub = node.create_publisher(WheelSpeeds, self.speeds_topic,
+                                                qos_profile_sensor_data)
+        reliable = QoSProfile(depth=self.depth, reliability=ReliabilityPolicy.RELIABLE)
+        self.subscriptions = [
+            node.create_subscription(WheelLoads, 'wheel_loads', self.wheel_loads.append,
+                                     reliable),
+            node.create_subscription(TractionState, 'traction_state',
+                                     self.traction_state.append, reliable),
+            node.create_subscription(TorqueCap, 'torque_cap', self.torque_cap.append, reliable),
+            node.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append,
+                                     QoSProfile(depth=100,
+                                                reliability=ReliabilityPolicy.RELIABLE)),
+        ]
+
+    def connected(self) -> bool:
+        """Whether every publisher and subscription of the probe has matched the node."""
+        return (all(pub.get_subscription_count() > 0
+                    for pub in (self.torque_pub, self.gear_pub, self.speeds_pub))
+                and all(sub.get_publisher_count() > 0 for sub in self.subscriptions))
+
+    def publish_inputs(self, *, stamp_ns: int, torque_nm: float | None = None,
+                       gear: int | None = None,
+                       speeds_radps: tuple[float, float, float, float] | None = None,
+                       frame_id: str = 'base_link') -> None:
+        """Publish the given inputs, all stamped ``stamp_ns``; wheel speeds last."""
+        header = Header(stamp=stamp(stamp_ns), frame_id=frame_id)
+        if torque_nm is not None:
+            self.torque_pub.publish(EngineTorque(header=header, torque_nm=torque_nm))
+        if gear is not None:
+            self.gear_pub.publish(GearState(header=header, gear=gear))
+        if speeds_radps is not None:
+            front_left, front_right, rear_left, rear_right = speeds_radps
+            self.speeds_pub.publish(WheelSpeeds(header=header, front_left=front_left,
+                                                front_right=front_right, rear_left=rear_left,
+                                                rear_right=rear_right))
+
+    def outputs_for(self, stamp_ns: int) -> tuple[WheelLoads, TractionState, TorqueCap] | None:
+        """The three outputs stamped ``stamp_ns``, once all have arrived."""
+        found = []
+        for received in (self.wheel_loads, self.traction_state, self.torque_cap):
+            matching = [msg for msg in list(received) if _ns(msg.header.stamp) == stamp_ns]
+            if not matching:
+                return None
+            found.append(matching[-1])
+        return found[0], found[1], found[2]
+
+    def wait_outputs(self, stamp_ns: int, timeout_s: float = 5.0
+                     ) -> tuple[WheelLoads, TractionState, TorqueCap]:
+        """The three outputs stamped ``stamp_ns``; fails the test after ``timeout_s``."""
+        assert wait_until(lambda: self.outputs_for(stamp_ns) is not None, timeout_s), (
+            f'no outputs stamped {stamp_ns} within {timeout_s} s')
+        outputs = self.outputs_for(stamp_ns)
+        assert outputs is not None
+        return outputs
+
+
+def _ns(time_msg: Time) -> int:
+    return time_msg.sec * 1_000_000_000 + time_msg.nanosec
+
+
+class Ros:
+    """One isolated rclpy context with executors spinning in threads; cleaned up at teardown."""
+
+    def __init__(self, domain_id: int) -> None:
+        """Remember the domain; contexts are created by :meth:`init`."""
+        self.domain_id = domain_id
+        self.context: Context | None = None
+        self._executors: list[tuple[SingleThreadedExecutor, threading.Thread]] = []
+        self._nodes: list[Node] = []
+
+    def init(self, args: list[str] | None = None) -> Context:
+        """Initialise this test's context with ROS command-line ``args`` (program name first)."""
+        self.context = Context()
+        rclpy.init(args=args, context=self.context, domain_id=self.domain_id)
+        return self.context
+
+    def spin(self, *nodes: Node) -> None:
+        """Spin ``nodes`` in one SingleThreadedExecutor on a background thread."""
+        executor = SingleThreadedExecutor(context=self.context)
+        for node in nodes:
+            executor.add_node(node)
+            self._nodes.append(node)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread.start()
+        self._executors.append((executor, thread))
+
+    def probe(self, namespace: str = '', speeds_topic: str = 'wheel_speeds') -> Probe:
+        """A probe node in ``namespace`` (not spun yet)."""
+        return Probe(Node('probe', namespace=namespace, context=self.context),
+                     speeds_topic=speeds_topic)
+
+    def close(self) -> None:
+        """Stop the executors, destroy the nodes and shut the context down."""
+        for executor, _thread in self._executors:
+            executor.shutdown(timeout_sec=2.0)
+        for node in self._nodes:
+            node.destroy_node()
+        if self.context is not None:
+            rclpy.try_shutdown(context=self.context)
+        for _executor, thread in self._executors:
+            thread.join(timeout=2.0)
+
+
+def assert_close(actual: float, expected: float, tolerance: float = 1e-6) -> None:
+    """``actual`` equals ``expected`` within ``tolerance`` (absolute and relative); inf == inf."""
+    if math.isinf(expected):
+        assert actual == expected
+        return
+    assert math.isclose(actual, expected, rel_tol=tolerance, abs_tol=tolerance), (
+        f'{actual!r} != {expected!r}')

@@ -1,0 +1,162 @@
+"""Periodic ``/diagnostics`` report of the node, in the style of diagnostic_updater.
+
+One ``diagnostic_msgs/DiagnosticStatus`` named ``<node fully-qualified name>: traction`` per
+report. Level, in order of precedence:
+
+* ERROR: a callback raised an unexpected exception since the last report;
+* STALE: no output published yet, or no wheel speeds received during the last period;
+* WARN: the latest output is STALE or INVALID, an input was rejected since the last report,
+  or a negative traction margin (beyond the limit) was seen since the last report;
+* OK.
+
+Rates and ages are measured on the node clock (sim time when ``use_sim_time``) at receipt;
+the estimator's own timeouts use the messages' stamps.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from tract_estimator.runtime import InputName, Status
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from tract_estimator.runtime import EstimatorOutput, InputStats
+
+_NS_PER_S = 1e9
+
+
+@dataclass(slots=True)
+class InputActivity:
+    """Receipts of one input on the node clock.
+
+    Attributes:
+        received_in_period: Messages received since the last report.
+        last_receipt_ns: Node-clock time of the last receipt [ns], None before the first.
+    """
+
+    received_in_period: int = 0
+    last_receipt_ns: int | None = None
+
+
+@dataclass(slots=True)
+class TractionDiagnostics:
+    """What happened between two reports, and the DiagnosticStatus that summarises it.
+
+    Attributes:
+        name: Status name, ``<node fully-qualified name>: traction``.
+        hardware_id: hardware_id of the status.
+        period_start_ns: Node-clock time the current period began [ns].
+    """
+
+    name: str
+    hardware_id: str
+    period_start_ns: int
+    activity: dict[InputName, InputActivity] = field(
+        default_factory=lambda: {name: InputActivity() for name in InputName})
+    outputs_published: int = 0
+    callback_errors: int = 0
+    _min_margin: float = math.inf
+    _last_output: EstimatorOutput | None = None
+    _rejected_at_report: dict[InputName, int] = field(
+        default_factory=lambda: dict.fromkeys(InputName, 0))
+    _errors_at_report: int = 0
+
+    def on_input(self, name: InputName, now_ns: int) -> None:
+        """Count a message received on ``name`` at node-clock time ``now_ns`` [ns]."""
+        activity = self.activity[name]
+        activity.received_in_period += 1
+        activity.last_receipt_ns = now_ns
+
+    def on_output(self, output: EstimatorOutput) -> None:
+        """Count a published set of outputs and track the smallest margin."""
+        self.outputs_published += 1
+        self._last_output = output
+        if not math.isnan(output.estimate.margin):
+            self._min_margin = min(self._min_margin, output.estimate.margin)
+
+    def on_callback_error(self) -> None:
+        """Count an unexpected exception caught in a callback."""
+        self.callback_errors += 1
+
+    def report(self, stats: Mapping[InputName, InputStats], now_ns: int) -> DiagnosticStatus:
+        """Build the status for the period ending at ``now_ns`` [ns] and start a new period."""
+        elapsed_s = (now_ns - self.period_start_ns) / _NS_PER_S
+        rejected_since = {name: stats[name].rejected - self._rejected_at_report[name]
+                          for name in InputName}
+        errors_since = self.callback_errors - self._errors_at_report
+        level, message = self._level(rejected_since, errors_since, stats)
+        values: list[KeyValue] = []
+        for name in InputName:
+            activity, input_stats = self.activity[name], stats[name]
+            rate = (f'{activity.received_in_period / elapsed_s:.2f}' if elapsed_s > 0.0
+                    else 'n/a')
+            age = ('never' if activity.last_receipt_ns is None
+                   else f'{(now_ns - activity.last_receipt_ns) / _NS_PER_S:.3f}')
+            values += [
+                KeyValue(key=f'{name} rate [Hz]', value=rate),
+                KeyValue(key=f'{name} age [s]', value=age),
+                KeyValue(key=f'{name} received', value=str(input_stats.received)),
+                KeyValue(key=f'{name} rejected', value=str(input_stats.rejected)),
+                KeyValue(key=f'{name} last rejection', value=input_stats.last_rejection),
+            ]
+        last = self._last_output
+        values += [
+            KeyValue(key='minimum margin',
+                     value=f'{self._min_margin:.6f}' if math.isfinite(self._min_margin)
+                     else 'n/a'),
+            KeyValue(key='last status', value=last.status.name if last else 'n/a'),
+            KeyValue(key='friction coefficient',
+                     value=f'{last.friction_coefficient:g}' if last else 'n/a'),
+            KeyValue(key='outputs published', value=str(self.outputs_published)),
+            KeyValue(key='callback errors', value=str(self.callback_errors)),
+        ]
+        self._start_period(stats, now_ns)
+        return DiagnosticStatus(level=level, name=self.name, message=message,
+                                hardware_id=self.hardware_id, values=values)
+
+    def _level(self, rejected_since: Mapping[InputName, int], errors_since: int,
+               stats: Mapping[InputName, InputStats]) -> tuple[bytes, str]:
+        phrases: list[str] = []
+        if errors_since:
+            phrases.append(f'{errors_since} callback error(s)')
+        wheel_speeds = self.activity[InputName.WHEEL_SPEEDS]
+        if self.outputs_published == 0:
+            phrases.append('no output yet: waiting for wheel_speeds')
+        elif wheel_speeds.received_in_period == 0:
+            phrases.append('no wheel_speeds during the last period')
+        stale = bool(phrases) and not errors_since
+        last = self._last_output
+        warnings: list[str] = []
+        if last is not None and last.status is not Status.OK:
+            warnings.append(f'{last.status.name}: {"; ".join(last.reasons)}')
+        for name, count in rejected_since.items():
+            if count:
+                warnings.append(f'{count} {name} rejected ({stats[name].last_rejection})')
+        if self._min_margin < 0.0:
+            warnings.append(f'beyond the traction limit (minimum margin '
+                            f'{self._min_margin:.3f})')
+        phrases += warnings
+        if errors_since:
+            level = DiagnosticStatus.ERROR
+        elif stale:
+            level = DiagnosticStatus.STALE
+        elif warnings:
+            level = DiagnosticStatus.WARN
+        else:
+            level = DiagnosticStatus.OK
+            phrases.append(f'traction margin >= {self._min_margin:.3f}')
+        return level, '; '.join(phrases)
+
+    def _start_period(self, stats: Mapping[InputName, InputStats], now_ns: int) -> None:
+        self.period_start_ns = now_ns
+        for activity in self.activity.values():
+            activity.received_in_period = 0
+        self._rejected_at_report = {name: stats[name].rejected for name in InputName}
+        self._errors_at_report = self.callback_errors
+        self._min_margin = math.inf

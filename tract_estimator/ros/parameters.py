@@ -1,0 +1,189 @@
+"""The node's ROS parameters: declaration with descriptors, reading, and validation.
+
+The physics parameters come from :data:`tract_estimator.io.parameter_schema.PHYSICS_PARAMETERS`
+(the same table the YAML loader uses); the node adds ``estimator.*``, mirroring
+:class:`tract_estimator.runtime.EstimatorSettings`, and ``diagnostics.*``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+from tract_estimator.core.errors import ParameterError
+from tract_estimator.io.parameter_schema import (
+    PHYSICS_GROUPS,
+    PHYSICS_PARAMETERS,
+    ParameterKind,
+    ParameterSpec,
+)
+from tract_estimator.io.params_file import params_from_flat
+from tract_estimator.runtime import EstimatorSettings
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+
+    from tract_estimator.core.params import TractionParams
+
+_DEFAULT_SETTINGS = EstimatorSettings()
+
+_ESTIMATOR_DESCRIPTIONS = {
+    'engine_torque_timeout_s': 'Largest age of the engine torque before outputs are STALE [s]',
+    'gear_timeout_s': 'Largest age of the gear before outputs are STALE [s]',
+    'wheel_speeds_timeout_s': 'Largest age of the last accepted wheel speeds, used while the '
+                              'latest ones are rejected [s]',
+    'fallback_torque_cap_nm': 'Torque cap published while STALE [N m]; 0 asks for no torque',
+    'max_abs_torque_nm': 'Largest plausible engine torque magnitude; larger is rejected [N m]',
+    'max_abs_wheel_speed_radps': 'Largest plausible wheel speed magnitude; larger is rejected '
+                                 '[rad/s]',
+    'slip_speed_floor_mps': 'Lowest vehicle speed used as the slip-ratio denominator [m/s]',
+}
+
+ESTIMATOR_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
+    ParameterSpec(f'estimator.{item.name}', ParameterKind.DOUBLE,
+                  float(getattr(_DEFAULT_SETTINGS, item.name)),
+                  _ESTIMATOR_DESCRIPTIONS[item.name], required=False)
+    for item in fields(EstimatorSettings))
+"""One DOUBLE parameter per :class:`EstimatorSettings` field, defaults from the dataclass."""
+
+DIAGNOSTICS_PERIOD = ParameterSpec(
+    'diagnostics.period_s', ParameterKind.DOUBLE, 1.0,
+    'Period of the /diagnostics report [s] (node clock: sim time when use_sim_time)',
+    required=False, range=(0.01, 3600.0))
+DIAGNOSTICS_HARDWARE_ID = ParameterSpec(
+    'diagnostics.hardware_id', ParameterKind.STRING, '',
+    "hardware_id of the diagnostic status; '' uses the node's fully-qualified name",
+    required=False)
+
+NODE_PARAMETERS: tuple[ParameterSpec, ...] = (
+    *PHYSICS_PARAMETERS, *ESTIMATOR_PARAMETERS, DIAGNOSTICS_PERIOD, DIAGNOSTICS_HARDWARE_ID)
+"""Every parameter the node declares, in the order ``--help`` lists them."""
+
+NODE_GROUPS = (*PHYSICS_GROUPS, 'estimator', 'diagnostics')
+"""Top-level groups whose every key must be a declared parameter."""
+
+_TYPES = {
+    ParameterKind.DOUBLE: ParameterType.PARAMETER_DOUBLE,
+    ParameterKind.DOUBLE_ARRAY: ParameterType.PARAMETER_DOUBLE_ARRAY,
+    ParameterKind.STRING: ParameterType.PARAMETER_STRING,
+}
+
+
+@dataclass(frozen=True, slots=True)
+class NodeConfiguration:
+    """A validated configuration of the node.
+
+    Attributes:
+        params: Vehicle, drivetrain and road.
+        settings: How the estimator treats its inputs.
+        diagnostics_period_s: Period of the diagnostics report [s].
+        hardware_id: hardware_id of the diagnostic status ('' for the node's name).
+    """
+
+    params: TractionParams
+    settings: EstimatorSettings
+    diagnostics_period_s: float
+    hardware_id: str
+
+
+class ConfigurationError(ParameterError):
+    """Parameters the node cannot run with; ``problems`` names each one."""
+
+
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """The ParameterDescriptor of one parameter: description, type, range or choices."""
+    result = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind],
+                                 description=spec.description)
+    if spec.range is not None:
+        low, high = spec.range
+        result.floating_point_range = [FloatingPointRange(from_value=low, to_value=high,
+                                                          step=0.0)]
+    if spec.choices:
+        result.additional_constraints = f'one of: {", ".join(spec.choices)}'
+    return result
+
+
+def _default_value(spec: ParameterSpec) -> float | str | list[float]:
+    if isinstance(spec.default, tuple):
+        return [float(item) for item in spec.default]
+    return spec.default
+
+
+def plain_value(value: object) -> object:
+    """A parameter value as params_from_flat expects it: arrays become lists of floats."""
+    if isinstance(value, str | bytes):
+        return value
+    if isinstance(value, Iterable):
+        return list(value)
+    return value
+
+
+def declare_node_parameters(node: Node) -> list[str]:
+    """Declare every parameter of :data:`NODE_PARAMETERS` on ``node``; return the problems.
+
+    A parameter whose override (from ``--params-file`` or ``-p``) has the wrong type or lies
+    outside its range is declared with its default instead, and reported. An override in one
+    of the node's groups that names no parameter is reported too, since rcl ignores it silently.
+    """
+    problems: list[str] = []
+    for spec in NODE_PARAMETERS:
+        try:
+            node.declare_parameter(spec.name, _default_value(spec), descriptor(spec))
+        except (InvalidParameterTypeException, InvalidParameterValueException) as err:
+            problems.append(f'{spec.name}: {err}')
+            node.declare_parameter(spec.name, _default_value(spec), descriptor(spec),
+                                   ignore_override=True)
+    known = {spec.name for spec in NODE_PARAMETERS}
+    # rclpy keeps the overrides only in this attribute; without it a typo in the file (say
+    # vehicle.mass) would silently leave the default in force.
+    overrides: Mapping[str, object] = getattr(node, '_parameter_overrides', {})
+    for name in sorted(overrides):
+        if name.split('.', 1)[0] in NODE_GROUPS and name not in known:
+            problems.append(f'{name}: unknown parameter')
+    return problems
+
+
+def configuration_from_flat(flat: Mapping[str, object]) -> NodeConfiguration:
+    """Validate a complete flat parameter dict; raise ConfigurationError listing every problem."""
+    problems: list[str] = []
+    params: TractionParams | None = None
+    try:
+        params = params_from_flat({name: plain_value(value) for name, value in flat.items()},
+                                  require_all=False)
+    except ParameterError as err:
+        problems.extend(err.problems)
+    settings_values: dict[str, float] = {}
+    for spec in ESTIMATOR_PARAMETERS:
+        value = flat.get(spec.name, spec.default)
+        settings_values[spec.name.split('.', 1)[1]] = (
+            float(value) if isinstance(value, float | int) else math.nan)
+    settings = EstimatorSettings(**settings_values)
+    problems.extend(settings.problems())
+    period = flat.get(DIAGNOSTICS_PERIOD.name, DIAGNOSTICS_PERIOD.default)
+    if not (isinstance(period, float) and math.isfinite(period) and period > 0.0):
+        problems.append(f'{DIAGNOSTICS_PERIOD.name} = {period!r}: must be a number > 0')
+    hardware_id = flat.get(DIAGNOSTICS_HARDWARE_ID.name, '')
+    if problems or params is None or not isinstance(period, float):
+        raise ConfigurationError(problems)
+    return NodeConfiguration(params=params, settings=settings, diagnostics_period_s=period,
+                             hardware_id=str(hardware_id))
+
+
+def current_parameters(node: Node) -> dict[str, object]:
+    """The node's current values of every parameter of :data:`NODE_PARAMETERS`."""
+    return {spec.name: plain_value(node.get_parameter(spec.name).value)
+            for spec in NODE_PARAMETERS}
+
+
+def usage_lines() -> list[str]:
+    """One line per parameter, ``name (type, default): description``, for ``--help``."""
+    lines = []
+    for spec in NODE_PARAMETERS:
+        default = (list(spec.default) if isinstance(spec.default, tuple) else spec.default)
+        lines.append(f'  {spec.name} ({spec.kind}, default {default!r}): {spec.description}')
+    return lines
