@@ -244,17 +244,15 @@ class TractEstimatorNode(Node):
         self.get_logger().info(f'parameters updated: {", ".join(changed)}')
 
 
-EXECUTORS = ('single', 'multi', 'events')
-"""Executors ``--executor`` offers; ``single`` is the default."""
+EXECUTORS = ('single', 'multi')
+"""Executors ``--executor`` offers; ``single`` is the default. rclpy 7.1's experimental
+EventsExecutor is left out: across processes it neither delivered outputs nor stopped on SIGINT
+within 20 s here (and it busy-waits and ignores sim time)."""
 
 
 def _make_executor(kind: str) -> Executor:
     if kind == 'multi':
         return MultiThreadedExecutor()
-    if kind == 'events':
-        from rclpy.experimental.events_executor import EventsExecutor
-
-        return EventsExecutor()
     return SingleThreadedExecutor()
 
 
@@ -287,9 +285,8 @@ def _parse_options(prog: str, arguments: Sequence[str]) -> argparse.Namespace:
                     'go to ROS.',
         epilog=_usage_epilog())
     parser.add_argument('--executor', choices=EXECUTORS, default='single',
-                        help='executor that spins the node (default: single; events is '
-                             "rclpy's experimental EventsExecutor: it busy-waits and ignores "
-                             'SIGTERM and sim time in rclpy 7.1)')
+                        help='executor that spins the node (default: single; multi runs '
+                             'the callbacks on a thread pool, one at a time)')
     return parser.parse_args(list(arguments))
 
 
