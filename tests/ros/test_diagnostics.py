@@ -6,6 +6,7 @@ import math
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from tract_estimator_msgs.msg import TractionState
 
@@ -115,3 +116,15 @@ def test_sim_time_drives_timer_and_zero_stamps(ros: Ros) -> None:
     assert wait_until(lambda: len(probe.diagnostics) > count)
     assert math.isclose(float(_values(_status(probe.diagnostics[-1]))['wheel_speeds age [s]']),
                         1.1, abs_tol=1e-6)
+
+
+def test_period_update_restarts_the_timer(ros: Ros) -> None:
+    """Setting diagnostics.period_s live to 0.1 s gives about ten reports a second."""
+    node, probe = _start(ros)
+    [result] = node.set_parameters([Parameter('diagnostics.period_s', value=0.1)])
+    assert result.successful
+    probe.diagnostics.clear()
+    time.sleep(1.0)
+    assert 5 <= len(probe.diagnostics) <= 12
+    [refused] = node.set_parameters([Parameter('diagnostics.period_s', value=0.0)])
+    assert not refused.successful

@@ -27,6 +27,7 @@ from tract_estimator.runtime import EstimatorSettings
 
 if TYPE_CHECKING:
     from rclpy.node import Node
+    from rclpy.parameter import Parameter
 
     from tract_estimator.core.params import TractionParams
 
@@ -130,22 +131,35 @@ def declare_node_parameters(node: Node) -> list[str]:
     outside its range is declared with its default instead, and reported. An override in one
     of the node's groups that names no parameter is reported too, since rcl ignores it silently.
     """
+    # rclpy keeps the overrides only in this attribute; without it a typo in the file (say
+    # vehicle.mass) would silently leave the default in force.
+    overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
     problems: list[str] = []
     for spec in NODE_PARAMETERS:
         try:
             node.declare_parameter(spec.name, _default_value(spec), descriptor(spec))
         except (InvalidParameterTypeException, InvalidParameterValueException) as err:
-            problems.append(f'{spec.name}: {err}')
+            given = overrides[spec.name].value if spec.name in overrides else None
+            problems.append(_override_problem(spec, given, err))
             node.declare_parameter(spec.name, _default_value(spec), descriptor(spec),
                                    ignore_override=True)
     known = {spec.name for spec in NODE_PARAMETERS}
-    # rclpy keeps the overrides only in this attribute; without it a typo in the file (say
-    # vehicle.mass) would silently leave the default in force.
-    overrides: Mapping[str, object] = getattr(node, '_parameter_overrides', {})
     for name in sorted(overrides):
         if name.split('.', 1)[0] in NODE_GROUPS and name not in known:
             problems.append(f'{name}: unknown parameter')
     return problems
+
+
+def _override_problem(spec: ParameterSpec, given: object, err: Exception) -> str:
+    value = plain_value(given)
+    if isinstance(err, InvalidParameterTypeException):
+        hint = ' (write it with a decimal point: ROS parameters are typed)' if (
+            spec.kind is ParameterKind.DOUBLE and isinstance(value, int)) else ''
+        return f'{spec.name} = {value!r}: must be of type {spec.kind}{hint}'
+    if spec.range is not None:
+        low, high = spec.range
+        return f'{spec.name} = {value!r}: must lie in [{low:g}, {high:g}]'
+    return f'{spec.name} = {value!r}: {err}'
 
 
 def configuration_from_flat(flat: Mapping[str, object]) -> NodeConfiguration:
