@@ -156,7 +156,7 @@ def test_batch_agrees_with_scalar(params: TractionParams, seed: int) -> None:
                            wheel_speeds_radps=speeds, friction_coefficient=mu)
     for i in range(count):
         point = evaluate(model, engine_torque_nm=float(torque[i]), gear=int(gears[i]),
-                         wheel_speeds_radps=tuple(speeds[i]),  # type: ignore[arg-type]
+                         wheel_speeds_radps=tuple(speeds[i]),
                          friction_coefficient=float(mu[i]))
         expected = [point.speed_mps, point.drive_force_n, point.transmitted_force_n,
                     point.accel_mps2, point.limit.force_n, point.margin, point.torque_cap_nm,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 import pytest
 
@@ -11,7 +12,7 @@ from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.params import RoadParams, TractionParams
 
 
-def _problems(**changes: dict[str, object]) -> list[str]:
+def _problems(**changes: dict[str, Any]) -> list[str]:
     base = gillespie_rwd()
     with pytest.raises(ParameterError) as caught:
         TractionParams(vehicle=replace(base.vehicle, **changes.get('vehicle', {})),

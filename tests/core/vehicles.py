@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 from hypothesis import strategies as st
 
@@ -21,13 +22,13 @@ from tract_estimator.io.params_file import load_params
 CONFIG_DIR = Path(__file__).resolve().parents[2] / 'config'
 
 
-def gillespie_rwd(**drivetrain: object) -> TractionParams:
+def gillespie_rwd(**drivetrain: Any) -> TractionParams:
     """The book's rear-drive car, with drivetrain fields replaced as given."""
     params = load_params(CONFIG_DIR / 'gillespie_rwd.yaml')
     return replace(params, drivetrain=replace(params.drivetrain, **drivetrain))
 
 
-def gillespie_fwd(**drivetrain: object) -> TractionParams:
+def gillespie_fwd(**drivetrain: Any) -> TractionParams:
     """The book's front-drive car, with drivetrain fields replaced as given."""
     params = load_params(CONFIG_DIR / 'gillespie_fwd.yaml')
     return replace(params, drivetrain=replace(params.drivetrain, **drivetrain))

@@ -195,8 +195,8 @@ def test_parameter_service_rejects_with_reason(ros: Ros) -> None:
     assert node.estimator.settings.gear_timeout_s == pytest.approx(0.7)
 
 
-def test_callback_error_is_counted_and_the_node_recovers(ros: Ros) -> None:
-    """Fewer gears than the engaged one makes evaluation fail: counted, never raised."""
+def test_fewer_gears_drop_the_engaged_one_and_the_node_recovers(ros: Ros) -> None:
+    """Fewer gears than the engaged one: STALE until a valid gear, never an error."""
     node, probe = _start(ros)
     radius = load_params(RWD_CONFIG).vehicle.tire_radius_m
     _publish_torque_gear(node, probe, T0_NS, 100.0, 5)
@@ -205,7 +205,8 @@ def test_callback_error_is_counted_and_the_node_recovers(ros: Ros) -> None:
         Parameter('drivetrain.gear_efficiencies', value=[0.95, 0.95])])
     assert result.successful
     probe.publish_inputs(stamp_ns=T0_NS + 1, speeds_radps=_speeds(radius))
-    assert wait_until(lambda: node._diagnostics.callback_errors == 1)
+    assert probe.wait_outputs(T0_NS + 1)[1].status == TractionState.STATUS_STALE
+    assert node._diagnostics.callback_errors == 0
     _publish_torque_gear(node, probe, T0_NS + 2, 100.0, 2)
     probe.publish_inputs(stamp_ns=T0_NS + 3, speeds_radps=_speeds(radius))
     assert probe.wait_outputs(T0_NS + 3)[1].status == TractionState.STATUS_OK

@@ -60,9 +60,8 @@ def test_invalid_parameter_file_exits_nonzero_naming_parameters(tmp_path: Path,
     """A file with bad values stops the node with exit 1 and names each bad parameter."""
     text = RWD_CONFIG.read_text(encoding='utf-8').replace(
         'friction_coefficient: 0.62', 'friction_coefficient: 3.0').replace(
-        'mass_kg: 1791.69', 'mass_kg: 1791').replace(
-        'cg_height_m: 0.5334', 'cg_height_m: -0.5').replace(
-        'wheel_inertia_kgm2: 0.63', 'wheel_inertia_kgm2: 0.63\n      mass: 12.0')
+        'mass_kg: 1791.69', 'mass_kg: 1791\n      mass: 12.0').replace(
+        'cg_height_m: 0.5334', 'cg_height_m: -0.5')
     bad = tmp_path / 'bad.yaml'
     bad.write_text(text, encoding='utf-8')
     result = _run([*_node_command(), '--ros-args', '--params-file', str(bad)], domain_id)

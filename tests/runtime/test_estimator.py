@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import pytest
 from numpy.testing import assert_allclose
@@ -133,3 +134,17 @@ def test_settings_problems_name_each_setting() -> None:
     problems = EstimatorSettings(gear_timeout_s=0.0, fallback_torque_cap_nm=math.nan).problems()
     assert problems == ['estimator.gear_timeout_s = 0.0: must be a finite number > 0',
                         'estimator.fallback_torque_cap_nm = nan: must be a finite number']
+
+
+def test_reconfigure_drops_a_gear_that_no_longer_exists() -> None:
+    """Fewer gears after an update: the engaged 5th is dropped and the output is STALE."""
+    estimator = _ready()
+    estimator.on_gear(GearSample(1, 5))
+    params = gillespie_rwd()
+    fewer = replace(params, drivetrain=replace(params.drivetrain, gear_ratios=(3.5, 2.1),
+                                               gear_efficiencies=(0.95, 0.95)))
+    estimator.reconfigure(fewer)
+    output = estimator.on_wheel_speeds(WheelSpeedSample(2, ROLLING))
+    assert output.status is Status.STALE
+    assert output.gear == 0
+    assert any('gear = 5: not in the new configuration' in reason for reason in output.reasons)

@@ -192,11 +192,21 @@ class Estimator:
 
     def reconfigure(self, params: TractionParams,
                     settings: EstimatorSettings | None = None) -> None:
-        """Switch to new (already validated) parameters; accepted inputs are kept."""
+        """Switch to new (already validated) parameters; accepted inputs are kept.
+
+        A gear the new drivetrain no longer has is dropped and counted as rejected, so the
+        outputs are STALE until a valid gear arrives.
+        """
         self.model = VehicleModel.from_params(params)
         self.params = params
         if settings is not None:
             self.settings = settings
+        gear = self._latest.gear
+        if gear is not None and gear.gear not in self.model.gears:
+            self._latest.gear = None
+            self.stats[InputName.GEAR].reject(
+                f'gear = {gear.gear}: not in the new configuration (1..'
+                f'{params.drivetrain.gear_count})')
 
     def on_engine_torque(self, sample: TorqueSample) -> bool:
         """Take a torque sample; False when it was rejected."""
