@@ -1,0 +1,32 @@
+"""Longitudinal vehicle simulator that makes scenario bags with ground truth."""
+
+from __future__ import annotations
+
+from tract_estimator.sim.record import SIM_EPOCH_NS, RecordSummary, record_scenario
+from tract_estimator.sim.scenarios import (
+    SCENARIOS,
+    FrictionProfile,
+    GearSchedule,
+    Scenario,
+    TorqueProfile,
+    scenario,
+)
+from tract_estimator.sim.tire import MagicFormula
+from tract_estimator.sim.vehicle import LongitudinalSimulator, SensorNoise, SimSample, SimSettings
+
+__all__ = [
+    'SCENARIOS',
+    'SIM_EPOCH_NS',
+    'FrictionProfile',
+    'GearSchedule',
+    'LongitudinalSimulator',
+    'MagicFormula',
+    'RecordSummary',
+    'Scenario',
+    'SensorNoise',
+    'SimSample',
+    'SimSettings',
+    'TorqueProfile',
+    'record_scenario',
+    'scenario',
+]
