@@ -13,6 +13,8 @@ from collections.abc import Sequence
 
 SUBCOMMAND_MODULES = (
     'tract_estimator.cli.limits',
+    'tract_estimator.cli.sim',
+    'tract_estimator.cli.replay',
 )
 """Modules that each register one subcommand, in the order ``--help`` lists them."""
 

@@ -1,0 +1,28 @@
+"""Bag replay through the runtime estimator, with summaries, CSV files and plots."""
+
+from __future__ import annotations
+
+from tract_estimator.replay.analysis import ReplayLog, ReplaySummary, Table, WheelLoadError
+from tract_estimator.replay.conversions import InputMessage, OutputMessages
+from tract_estimator.replay.offline import (
+    ReplaySettings,
+    estimate_stream,
+    feed,
+    replay_offline,
+)
+from tract_estimator.replay.topics import BagTopics, find_topics
+
+__all__ = [
+    'BagTopics',
+    'InputMessage',
+    'OutputMessages',
+    'ReplayLog',
+    'ReplaySettings',
+    'ReplaySummary',
+    'Table',
+    'WheelLoadError',
+    'estimate_stream',
+    'feed',
+    'find_topics',
+    'replay_offline',
+]

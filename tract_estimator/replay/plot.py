@@ -1,0 +1,76 @@
+"""One PNG of a replay: speed, drive force against limit, margin, loads, cap against torque.
+
+Truth from the bag, where present, is drawn dashed over the estimate. Uses matplotlib's Agg
+backend, so no display is needed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from tract_estimator.core.loads import WHEEL_NAMES
+from tract_estimator.replay.analysis import ReplayLog, Table
+
+
+def _times(log: ReplayLog, table: Table) -> list[float]:
+    return [log.time_s(row[1]) for row in table.rows]
+
+
+def plot_replay(log: ReplayLog, path: str | Path, *, title: str = '') -> Path:
+    """Draw the replay in ``log`` into the PNG ``path`` and return it."""
+    import matplotlib  # noqa: PLC0415 -- only the plot needs it, and it is slow to import
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    state, loads, cap = (log.tables[name] for name in ('traction_state', 'wheel_loads',
+                                                       'torque_cap'))
+    true_state, true_loads = log.tables['truth/traction_state'], log.tables['truth/wheel_loads']
+    time = _times(log, state)
+    figure, axes = plt.subplots(5, 1, figsize=(10, 13), sharex=True)
+    speed, force, margin, load, torque = axes
+
+    speed.plot(time, state.column('speed_mps'), label='estimate')
+    if true_state.rows:
+        speed.plot(_times(log, true_state), true_state.column('speed_mps'), '--',
+                   label='truth')
+    speed.set_ylabel('speed [m/s]')
+
+    force.plot(time, state.column('drive_force_n'), label='drive force')
+    force.plot(time, state.column('traction_limit_n'), label='traction limit')
+    if true_state.rows:
+        true_time = _times(log, true_state)
+        force.plot(true_time, true_state.column('drive_force_n'), '--',
+                   label='true ground force')
+        force.plot(true_time, true_state.column('traction_limit_n'), ':',
+                   label='limit at true mu')
+    force.set_ylabel('force [N]')
+
+    margin.plot(time, state.column('margin'), label='margin')
+    margin.axhline(0.0, color='black', linewidth=0.8)
+    margin.set_ylabel('margin [-]')
+    margin.set_ylim(-1.0, 1.05)
+
+    for wheel in WHEEL_NAMES:
+        line, = load.plot(time, loads.column(f'{wheel}_n'), label=wheel)
+        if true_loads.rows:
+            load.plot(_times(log, true_loads), true_loads.column(f'{wheel}_n'), '--',
+                      color=line.get_color(), linewidth=0.8)
+    load.set_ylabel('wheel load [N]\n(dashed: truth)')
+
+    cap_time = _times(log, cap)
+    torque.plot(cap_time, cap.column('engine_torque_nm'), label='engine torque')
+    torque.plot(cap_time, cap.column('max_torque_nm'), label='torque cap')
+    torque.set_ylabel('torque [N m]')
+    torque.set_xlabel('time [s]')
+
+    for axis in axes:
+        axis.grid(True, alpha=0.3)
+        axis.legend(loc='upper right', fontsize='small')
+    if title:
+        figure.suptitle(title)
+    figure.tight_layout()
+    target = Path(path)
+    figure.savefig(target, dpi=100)
+    plt.close(figure)
+    return target
