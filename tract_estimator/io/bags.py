@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import heapq
 import os
+import struct
 from collections.abc import Iterable, Iterator
 from contextlib import ExitStack
 from dataclasses import dataclass, field
@@ -258,9 +259,10 @@ class _File:
         except OSError as err:
             raise BagError(f'{path}: cannot read: {err.strerror}') from err
         try:
-            self.reader = SeekingReader(self.stream)
+            self.reader = SeekingReader(self.stream, validate_crcs=True)
             summary = self.reader.get_summary()
-        except (McapError, ValueError, EOFError, OSError, KeyError) as err:
+        except (McapError, ValueError, EOFError, OSError, KeyError, struct.error,
+                OverflowError) as err:
             raise BagError(
                 f'{path}: not a complete MCAP file ({err or type(err).__name__}); if it is a '
                 'recording cut short, `mcap recover` can rebuild it') from err
@@ -279,7 +281,8 @@ class _File:
                 bag_channel = self.channels.get(channel.id) or _channel(schema, channel)
                 yield BagMessage(channel=bag_channel, log_time_ns=message.log_time,
                                  publish_time_ns=message.publish_time, data=bytes(message.data))
-        except (McapError, ValueError, EOFError, OSError, KeyError) as err:
+        except (McapError, ValueError, EOFError, OSError, KeyError, struct.error,
+                OverflowError) as err:
             raise BagError(f'{self.path}: corrupt data after the messages read so far '
                            f'({err or type(err).__name__})') from err
 
@@ -384,8 +387,8 @@ class BagReader:
             self._decoders[key] = decoder
         try:
             return decoder(message.data)
-        except (McapError, ValueError, KeyError, IndexError, EOFError, UnicodeDecodeError,
-                AssertionError) as err:
+        except (McapError, ValueError, KeyError, IndexError, EOFError, AssertionError,
+                struct.error) as err:
             raise BagError(f'{self.path}: topic {channel.topic}: message at log time '
                            f'{message.log_time_ns} ns does not decode as {channel.type_name}: '
                            f'{err or type(err).__name__}') from err
