@@ -1,0 +1,80 @@
+"""CDR encoding of the package's messages against mcap_ros2's decoder and rclpy."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from mcap.records import Schema
+from mcap_ros2.decoder import DecoderFactory
+
+from tract_estimator.io.cdr import (
+    encode_engine_torque,
+    encode_gear_state,
+    encode_torque_cap,
+    encode_traction_state,
+    encode_wheel_quad,
+)
+from tract_estimator.io.msgdefs import message_definition
+
+STAMP_NS = 1_700_000_012_345_678_901
+
+
+def _decode(type_name: str, data: bytes):  # type: ignore[no-untyped-def]
+    definition = message_definition(type_name)
+    schema = Schema(id=1, name=definition.type_name, encoding='ros2msg',
+                    data=definition.text.encode())
+    decoder = DecoderFactory().decoder_for('cdr', schema)
+    assert decoder is not None
+    return decoder(data)
+
+
+CASES = [
+    ('tract_estimator_msgs/msg/EngineTorque', encode_engine_torque(STAMP_NS, 'base', -12.5),
+     {'torque_nm': -12.5}),
+    ('tract_estimator_msgs/msg/GearState', encode_gear_state(STAMP_NS, 'base', -1),
+     {'gear': -1}),
+    ('tract_estimator_msgs/msg/WheelSpeeds',
+     encode_wheel_quad(STAMP_NS, 'base', (1.0, 2.0, 3.0, 4.0)),
+     {'front_left': 1.0, 'rear_right': 4.0}),
+    ('tract_estimator_msgs/msg/TorqueCap', encode_torque_cap(STAMP_NS, 'base', math.inf, True),
+     {'max_torque_nm': math.inf, 'active': True}),
+    ('tract_estimator_msgs/msg/TractionState', encode_traction_state(
+        STAMP_NS, 'base', drive_force_n=1.0, traction_limit_n=2.0, margin=0.5, speed_mps=3.0,
+        accel_mps2=4.0, friction_coefficient=0.8, slip_ratio=(0.1, 0.2, 0.3, 0.4), status=2),
+     {'drive_force_n': 1.0, 'friction_coefficient': 0.8, 'status': 2}),
+]
+
+
+@pytest.mark.parametrize(('type_name', 'data', 'fields'), CASES,
+                         ids=[case[0].rsplit('/', 1)[1] for case in CASES])
+def test_mcap_ros2_decodes_what_we_encode(type_name: str, data: bytes,
+                                          fields: dict[str, object]) -> None:
+    """Every field and the header stamp survive a round trip through mcap_ros2."""
+    message = _decode(type_name, data)
+    assert message.header.stamp.sec == STAMP_NS // 10**9
+    assert message.header.stamp.nanosec == STAMP_NS % 10**9
+    assert message.header.frame_id == 'base'
+    for name, value in fields.items():
+        assert getattr(message, name) == value
+
+
+@pytest.mark.parametrize(('type_name', 'data', 'fields'), CASES,
+                         ids=[case[0].rsplit('/', 1)[1] for case in CASES])
+def test_rclpy_deserialises_what_we_encode(type_name: str, data: bytes,
+                                           fields: dict[str, object]) -> None:
+    """The rclpy typesupport reads our bytes to the same values (no DDS involved)."""
+    serialization = pytest.importorskip('rclpy.serialization')
+    module = pytest.importorskip('tract_estimator_msgs.msg')
+    message_type = getattr(module, type_name.rsplit('/', 1)[-1])
+    message = serialization.deserialize_message(data, message_type)
+    assert message.header.stamp.nanosec == STAMP_NS % 10**9
+    for name, value in fields.items():
+        assert getattr(message, name) == value
+
+
+def test_padding_is_zero() -> None:
+    """Alignment padding is zero, so equal values give equal bytes."""
+    data = encode_wheel_quad(0, '', (0.0,) * 4)
+    assert data == b'\x00\x01\x00\x00' + b'\x00' * 8 + b'\x01\x00\x00\x00' + b'\x00' * 4 + (
+        b'\x00' * 32)

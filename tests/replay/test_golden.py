@@ -1,0 +1,89 @@
+"""Golden replays of the committed scenario bags, and the load error against their truth."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+
+from tract_estimator.io.params_file import load_params
+from tract_estimator.replay import ReplaySummary, replay_offline
+from tract_estimator.replay.golden import differences, read_expectation
+from tract_estimator.sim.scenarios import SCENARIOS
+
+NAMES = [scenario.name for scenario in SCENARIOS]
+
+LOAD_RMS_TOLERANCE_PCT = {
+    # Below the limit the estimator's eq 2-9 force is the truth's: only transients differ.
+    'rwd_dry_launch': 1.0,
+    'shifts_all_gears': 1.0,
+    # Wheelspin: the estimator caps the force at its limit, while a spinning tire past its
+    # peak passes less (0.55..0.9 of mu F_z), so the estimated load transfer is too large.
+    'rwd_wet_open': 5.0,
+    'rwd_wet_locked': 5.0,
+    'fwd_ice_launch': 2.0,
+    'awd_launch': 3.0,
+    # The estimator believes mu 0.9 on ice (0.1): it transfers load the car cannot develop.
+    'mu_step_dry_to_ice': 4.0,
+}
+"""Largest RMS load error per wheel [% of mean true load], as bags/README.md states."""
+
+
+def _replay(repo_root: Path, name: str, out: Path) -> ReplaySummary:
+    expected = read_expectation(repo_root / 'bags' / f'{name}.expected.json')
+    return replay_offline(repo_root / 'bags' / f'{name}.mcap',
+                          load_params(repo_root / expected['params']), out)
+
+
+@pytest.mark.parametrize('name', NAMES)
+def test_bag_matches_its_expectation(repo_root: Path, tmp_path: Path, name: str) -> None:
+    """Each committed bag replays to its golden summary numbers, within their tolerances."""
+    expected = read_expectation(repo_root / 'bags' / f'{name}.expected.json')
+    summary = _replay(repo_root, name, tmp_path / 'out.mcap')
+    assert differences(expected, summary) == []
+    assert summary.status_counts['ok'] == summary.outputs
+    assert summary.truth_compared == summary.outputs
+
+
+@pytest.mark.parametrize('name', NAMES)
+def test_loads_track_truth(repo_root: Path, tmp_path: Path, name: str) -> None:
+    """Estimated loads stay within the scenario's stated RMS error of the true loads."""
+    summary = _replay(repo_root, name, tmp_path / 'out.mcap')
+    assert len(summary.load_errors) == 4
+    for error in summary.load_errors:
+        assert error.rms_pct < LOAD_RMS_TOLERANCE_PCT[name], error
+
+
+def test_tolerance_table_covers_every_scenario() -> None:
+    """Every scenario has a stated load tolerance."""
+    assert set(LOAD_RMS_TOLERANCE_PCT) == set(NAMES)
+
+
+@pytest.mark.parametrize('name', ['rwd_dry_launch', 'awd_launch'])
+def test_output_decodes_with_mcap_and_rosbags(repo_root: Path, tmp_path: Path, name: str) -> None:
+    """Every message of an output bag decodes with mcap_ros2 and with rosbags."""
+    out = tmp_path / 'out.mcap'
+    summary = _replay(repo_root, name, out)
+    with out.open('rb') as stream:
+        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
+        header = reader.get_header()
+        stats = reader.get_summary().statistics  # type: ignore[union-attr]
+        topics = {channel.topic for channel in reader.get_summary().channels.values()}  # type: ignore[union-attr]
+        decoded = sum(1 for _ in reader.iter_decoded_messages())
+    assert header.profile == 'ros2'
+    assert stats is not None and stats.message_count == decoded
+    assert {'/wheel_loads', '/traction_state', '/torque_cap', '/wheel_speeds',
+            '/truth/wheel_loads'} <= topics
+    assert decoded == summary.copied_messages + 3 * summary.outputs
+    with AnyReader([out]) as bag:
+        count = 0
+        for connection, _, raw in bag.messages():
+            message = bag.deserialize(raw, connection.msgtype)
+            count += 1
+        assert count == decoded
+        state = next(c for c in bag.connections if c.topic == '/traction_state')
+        assert state.msgtype == 'tract_estimator_msgs/msg/TractionState'
+    assert message is not None
