@@ -170,7 +170,7 @@ def test_bag_from_plain_mcap_ros2_writer_replays(tmp_path: Path, params: Tractio
                                  {'header': header, 'front_left': 20.0, 'front_right': 20.0,
                                   'rear_left': 20.0, 'rear_right': 20.0},
                                  log_time=stamp + 2, publish_time=stamp + 2)
-        writer.finish()  # type: ignore[no-untyped-call]
+        writer.finish()
     summary = replay_offline(path, params, tmp_path / 'out.mcap')
     assert summary.outputs == 50
     assert summary.status_counts['ok'] == 50

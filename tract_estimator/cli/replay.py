@@ -78,7 +78,7 @@ def run(arguments: argparse.Namespace) -> int:
     if arguments.csv is not None:
         log.write_csv(arguments.csv)
     if arguments.plot is not None:
-        from tract_estimator.replay.plot import plot_replay  # noqa: PLC0415 -- matplotlib is slow
+        from tract_estimator.replay.plot import plot_replay  # matplotlib loads slowly: only here
 
         plot_replay(log, arguments.plot, title=str(arguments.bag))
     if arguments.json:

@@ -209,7 +209,7 @@ class BagWriter:
             return
         self._finished = True
         try:
-            self._writer.finish()  # type: ignore[no-untyped-call]
+            self._writer.finish()
         finally:
             self._stream.close()
 

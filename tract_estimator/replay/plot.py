@@ -18,10 +18,10 @@ def _times(log: ReplayLog, table: Table) -> list[float]:
 
 def plot_replay(log: ReplayLog, path: str | Path, *, title: str = '') -> Path:
     """Draw the replay in ``log`` into the PNG ``path`` and return it."""
-    import matplotlib  # noqa: PLC0415 -- only the plot needs it, and it is slow to import
+    import matplotlib  # here, not at the top: only plots need it and it is slow to load
 
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt
 
     state, loads, cap = (log.tables[name] for name in ('traction_state', 'wheel_loads',
                                                        'torque_cap'))
