@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from tract_estimator.core.driveline import unknown_gear_message
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.estimate import STANDSTILL_SPEED_MPS
 from tract_estimator.core.model import VehicleModel
@@ -62,9 +63,8 @@ def _gear_tables(model: VehicleModel,
     known = np.array(sorted(model.gears), dtype=np.int64)
     unknown = np.setdiff1d(np.unique(gears), known)
     if unknown.size:
-        count = model.params.drivetrain.gear_count
         raise OperatingPointError(
-            f'gear = {int(unknown[0])}: must be -1 (reverse), 0 (neutral) or 1..{count}')
+            unknown_gear_message(int(unknown[0]), model.params.drivetrain.gear_count))
     index = np.searchsorted(known, gears)
     table = [model.gears[int(gear)] for gear in known]
     ratio = np.array([g.overall_ratio for g in table])[index]

@@ -43,6 +43,11 @@ class GearModel:
         return 0
 
 
+def unknown_gear_message(gear: int, gear_count: int) -> str:
+    """The problem line for a gear index a drivetrain with ``gear_count`` gears does not have."""
+    return f'gear = {gear}: must be -1 (reverse), 0 (neutral) or 1..{gear_count}'
+
+
 def driven_wheel_count(layout: Layout) -> int:
     """Number of wheels the engine drives: 2, or 4 for AWD."""
     return 4 if layout is Layout.AWD else 2
@@ -74,8 +79,7 @@ def gear_model(vehicle: VehicleParams, drivetrain: DrivetrainParams, gear: int) 
         ratio = drivetrain.gear_ratios[gear - 1] * final
         efficiency = drivetrain.gear_efficiencies[gear - 1]
     else:
-        raise OperatingPointError(
-            f'gear = {gear}: must be -1 (reverse), 0 (neutral) or 1..{drivetrain.gear_count}')
+        raise OperatingPointError(unknown_gear_message(gear, drivetrain.gear_count))
     return GearModel(gear=gear, overall_ratio=ratio, efficiency=efficiency,
                      rotating_mass_kg=rotating_mass_kg(vehicle, drivetrain, ratio))
 

@@ -21,6 +21,7 @@ from tract_estimator.core.driveline import (
     GearModel,
     driven_wheel_count,
     gear_model,
+    unknown_gear_message,
 )
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.params import AxleType, Differential, TractionParams
@@ -159,9 +160,8 @@ class VehicleModel:
         try:
             return self.gears[gear]
         except KeyError:
-            count = self.params.drivetrain.gear_count
             raise OperatingPointError(
-                f'gear = {gear}: must be -1 (reverse), 0 (neutral) or 1..{count}') from None
+                unknown_gear_message(gear, self.params.drivetrain.gear_count)) from None
 
     def road_load_n(self, direction: int, speed_mps: float) -> float:
         """Resistance to motion in ``direction`` at ``speed_mps`` [N], positive rearward.

@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass, field
 from enum import IntEnum, StrEnum
 
+from tract_estimator.core.driveline import unknown_gear_message
 from tract_estimator.core.estimate import Estimate, evaluate
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import TractionParams
@@ -224,9 +225,7 @@ class Estimator:
         """Take a gear sample; False when the drivetrain has no such gear."""
         stats = self.stats[InputName.GEAR]
         if sample.gear not in self.model.gears:
-            count = self.params.drivetrain.gear_count
-            stats.reject(f'gear = {sample.gear}: must be -1 (reverse), 0 (neutral) '
-                         f'or 1..{count}')
+            stats.reject(unknown_gear_message(sample.gear, self.params.drivetrain.gear_count))
             return False
         stats.accept(sample.stamp_ns)
         self._latest.gear = sample
