@@ -1,0 +1,120 @@
+"""``python -m bench``: run the benchmarks and print one table (``make bench``).
+
+``--quick`` runs each benchmark in a tiny configuration (seconds, for the smoke test); the
+figures are then meaningless, only the table's shape is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from bench import core_cost, node_latency, replay_throughput, synthetic
+from bench.table import Row, format_table
+
+SECTIONS = ('core', 'replay', 'memory', 'node')
+ROOT = Path(__file__).resolve().parent.parent
+PARAMS = ROOT / 'config' / 'gillespie_rwd.yaml'
+SIM_BAG = ROOT / 'bags' / 'shifts_all_gears.mcap'
+
+
+def _log(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+def run(sections: Sequence[str], *, quick: bool, build_dir: Path) -> list[Row]:
+    """Run the chosen sections; their rows in table order."""
+    rows: list[Row] = []
+    build_dir.mkdir(parents=True, exist_ok=True)
+    if 'core' in sections:
+        _log('core: scalar and batch evaluation ...')
+        cost = core_cost.measure(PARAMS, number=200 if quick else 20_000,
+                                 repeat=2 if quick else 5,
+                                 batch_points=1000 if quick else 200_000)
+        rows += core_cost.rows(cost)
+    short_s, long_s = (2.0, 6.0) if quick else (60.0, 3600.0)
+    if 'replay' in sections:
+        _log('replay: committed simulator bag and synthetic minute ...')
+        repeat = 1 if quick else 3
+        rows += replay_throughput.throughput_rows(replay_throughput.measure(
+            f'{SIM_BAG.name} (sim, truth)', SIM_BAG, PARAMS, build_dir / 'replay-out.mcap',
+            repeat=repeat))
+        short_bag = synthetic.cached_bag(build_dir, duration_s=short_s)
+        rows += replay_throughput.throughput_rows(replay_throughput.measure(
+            f'synthetic {short_s:g} s (inputs only)', short_bag, PARAMS,
+            build_dir / 'replay-out.mcap', repeat=repeat))
+    if 'memory' in sections:
+        _log(f'memory: synthetic {long_s:g} s bag (written once, cached in {build_dir}) ...')
+        start = time.perf_counter()
+        long_bag = synthetic.cached_bag(build_dir, duration_s=long_s)
+        short_bag = synthetic.cached_bag(build_dir, duration_s=short_s)
+        _log(f'memory: bags ready in {time.perf_counter() - start:.1f} s; replaying each in a '
+             'fresh process ...')
+        short = replay_throughput.replay_in_child(short_bag, PARAMS, build_dir / 'rss-out.mcap')
+        long = replay_throughput.replay_in_child(long_bag, PARAMS, build_dir / 'rss-out.mcap')
+        _log(f'memory: long replay {long.messages} messages in {long.wall_s:.1f} s')
+        rows += replay_throughput.memory_rows(long, short, long_label=f'{long_s:g} s bag',
+                                              short_label=f'{short_s:g} s bag')
+    if 'node' in sections:
+        _log('node: relay, then node, at 100 Hz and 1 kHz ...')
+        window_s = 0.5 if quick else 5.0
+        relay, node = node_latency.measure(PARAMS, slow_s=window_s, fast_s=window_s)
+        for line in node_latency.summary_lines([relay, node]):
+            _log(f'  {line}')
+        rows += node_latency.rows(relay, node)
+    return rows
+
+
+def machine_line() -> str:
+    """CPU model, cores, Python and rclpy versions and the RMW, for the record."""
+    import os
+    from importlib.metadata import PackageNotFoundError, version
+
+    model = 'unknown CPU'
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                model = line.split(':', 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        rclpy_version = version('rclpy')
+    except PackageNotFoundError:
+        rclpy_version = 'unknown'
+    from rclpy.utilities import get_rmw_implementation_identifier
+
+    rmw = get_rmw_implementation_identifier()
+    return (f'{model}; {os.cpu_count()} cores; Python {platform.python_version()}; '
+            f'rclpy {rclpy_version}; {rmw}')
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Parse the options, run, print the table."""
+    parser = argparse.ArgumentParser(prog='python -m bench', description=__doc__)
+    parser.add_argument('--quick', action='store_true',
+                        help='tiny configurations: proves the benchmarks run, measures nothing')
+    parser.add_argument('--sections', default=','.join(SECTIONS),
+                        help=f'comma-separated subset of {",".join(SECTIONS)}')
+    parser.add_argument('--build-dir', type=Path, default=ROOT / 'build' / 'bench',
+                        help='where synthetic bags are cached and outputs written')
+    options = parser.parse_args(argv)
+    sections = [name for name in options.sections.split(',') if name]
+    unknown = sorted(set(sections) - set(SECTIONS))
+    if unknown:
+        parser.error(f'unknown sections: {", ".join(unknown)}')
+    start = time.perf_counter()
+    rows = run(sections, quick=options.quick, build_dir=options.build_dir)
+    print(machine_line())
+    print()
+    print(format_table(rows))
+    _log(f'bench: {time.perf_counter() - start:.0f} s')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,30 @@
+"""``python -m bench.replay_child BAG PARAMS OUT``: one library replay, then a JSON line.
+
+Run in a fresh interpreter by :func:`bench.replay_throughput.replay_in_child`, so that its peak
+resident set is that of this replay alone.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from tract_estimator.io.params_file import load_params
+from tract_estimator.replay import replay_offline
+
+
+def main(argv: list[str]) -> int:
+    """Replay ``argv[0]`` with the parameters ``argv[1]`` into ``argv[2]``; print a summary."""
+    bag, params_path, out = argv
+    params = load_params(params_path)
+    start = time.perf_counter()
+    summary = replay_offline(bag, params, out)
+    wall_s = time.perf_counter() - start
+    print(json.dumps({'messages': summary.copied_messages, 'outputs': summary.outputs,
+                      'wall_s': wall_s}))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main(sys.argv[1:]))

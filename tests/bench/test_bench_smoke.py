@@ -1,0 +1,61 @@
+"""Every benchmark runs in its tiny configuration and prints its rows (no timing asserted)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from bench.table import COLUMNS, Row, format_table
+
+EXPECTED_ROWS = (
+    'core: evaluate, one scalar update [us]',
+    'core: Estimator.on_wheel_speeds [us]',
+    'core: evaluate_batch',
+    'replay: shifts_all_gears.mcap (sim, truth) [msg/s]',
+    'replay: shifts_all_gears.mcap (sim, truth), real-time factor',
+    'replay: synthetic',
+    'replay: synthetic',
+    'memory: peak RSS',
+    'node: latency 100 Hz p50 [us]',
+    'node: latency 100 Hz p99 [us]',
+    'node: latency 100 Hz max [us]',
+    'node: latency 1 kHz p50 [us]',
+    'node: latency 1 kHz p99 [us]',
+    'node: latency 1 kHz max [us]',
+    'node: CPU at 100 Hz [% of one core]',
+    'node: CPU at 1 kHz [% of one core]',
+    'node: drops at 1 kHz',
+)
+
+
+def test_quick_run_prints_one_table(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    """`python -m bench --quick` prints the machine, then one table with every row."""
+    repo_root = Path(__file__).resolve().parents[2]
+    result = subprocess.run([sys.executable, '-m', 'bench', '--quick', '--build-dir',
+                             str(tmp_path)], cwd=repo_root, env=ros_env, capture_output=True,
+                            text=True, timeout=90, check=False)
+    assert result.returncode == 0, result.stderr
+    lines = result.stdout.splitlines()
+    assert 'cores; Python 3.11' in lines[0]
+    table = [line for line in lines if line.startswith('|')]
+    header = [cell.strip() for cell in table[0].strip('|').split('|')]
+    assert tuple(header) == COLUMNS
+    names = [line.strip('|').split('|')[0].strip() for line in table[2:]]
+    assert len(names) == len(EXPECTED_ROWS)
+    for name, expected in zip(names, EXPECTED_ROWS, strict=True):
+        assert name.startswith(expected)
+    results = [line.strip('|').split('|')[-1].strip() for line in table[2:]]
+    assert set(results) <= {'', 'PASS', 'MISS'}
+    assert results.count('') + results.count('PASS') + results.count('MISS') == len(names)
+
+
+def test_table_marks_targets() -> None:
+    """Rows with a target say PASS or MISS; rows without one leave the column empty."""
+    text = format_table([Row('a [us]', '1', '2 (b)', 0.5, '< 1x', True),
+                         Row('c', '3', '4 (d)', float('nan'), 'none', False),
+                         Row('e', '5', '6 (f)', 2.0)])
+    lines = text.splitlines()
+    assert lines[2].rstrip(' |').endswith('PASS') and '0.5x' in lines[2]
+    assert lines[3].rstrip(' |').endswith('MISS')
+    assert lines[4].split('|')[-2].strip() == '' and '2x' in lines[4]
