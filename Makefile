@@ -113,3 +113,4 @@ clean:
 
 distclean: clean
 	rm -rf $(VENV)
+include mk/bench.mk
