@@ -15,6 +15,7 @@ channel metadata. A rosbag2 directory (``metadata.yaml`` plus ``*.mcap``) is rea
 from __future__ import annotations
 
 import heapq
+import itertools
 import os
 import struct
 from collections.abc import Iterable, Iterator
@@ -26,9 +27,12 @@ from types import TracebackType
 from typing import IO, Any, Self
 
 import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Schema
+from mcap.records import Channel, Chunk, ChunkIndex, Message, MessageIndex, Schema
+from mcap.stream_reader import breakup_chunk, get_chunk_data_stream
 from mcap.writer import CompressionType, IndexType, Writer
 from mcap_ros2.decoder import DecoderFactory
 
@@ -47,6 +51,14 @@ DEFAULT_CHUNK_SIZE = 256 * 1024
 
 _INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 """rmw's RMW_DURATION_INFINITE as rosbag2 serialises it."""
+
+_RECORD_HEAD = struct.Struct('<BQ')
+"""MCAP record prefix: opcode, content length [bytes]."""
+_MESSAGE_FIXED_SIZE = 22
+"""Message record fields before the data: channel id, sequence, log and publish time."""
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')
+"""A whole Message record up to its data."""
+_MESSAGE_FIELDS = struct.Struct('<HIQQ')
 
 
 class OfferedQos(StrEnum):
@@ -139,6 +151,12 @@ class BagWriter:
                               compression=CompressionType.NONE, index_types=IndexType.ALL,
                               enable_crcs=True)
         self._writer.start(profile=PROFILE, library=LIBRARY)
+        self._chunk_size = chunk_size
+        # The per-message path of mcap's Writer (a Message record object, a RecordBuilder call
+        # per field) dominates long writes; :meth:`write` appends the same record bytes and
+        # index entries to the same chunk builder directly (mcap 1.6, pinned).
+        self._statistics = self._writer._Writer__statistics  # type: ignore[attr-defined]
+        self._chunk_builder = self._writer._Writer__chunk_builder  # type: ignore[attr-defined]
         self._schemas: dict[tuple[str, str, bytes], int] = {}
         self._channels: dict[tuple[str, str, str, str, bytes], int] = {}
         self._topics: dict[str, int] = {}
@@ -197,10 +215,36 @@ class BagWriter:
 
     def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
               publish_time_ns: int | None = None) -> None:
-        """Write one message; ``publish_time_ns`` defaults to the log time (as rosbag2 does)."""
-        self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns if publish_time_ns is None
-                                 else publish_time_ns)
+        """Write one message; ``publish_time_ns`` defaults to the log time (as rosbag2 does).
+
+        The bytes, message index and statistics are those of ``mcap.writer.Writer.add_message``
+        (sequence 0); ``tests/io/test_bags.py`` compares the two.
+        """
+        publish = log_time_ns if publish_time_ns is None else publish_time_ns
+        statistics = self._statistics
+        if statistics.message_count == 0 or log_time_ns < statistics.message_start_time:
+            statistics.message_start_time = log_time_ns
+        if log_time_ns > statistics.message_end_time:
+            statistics.message_end_time = log_time_ns
+        statistics.channel_message_counts[channel_id] += 1
+        statistics.message_count += 1
+        builder = self._chunk_builder
+        if builder.num_messages == 0 or log_time_ns < builder.message_start_time:
+            builder.message_start_time = log_time_ns
+        if log_time_ns > builder.message_end_time:
+            builder.message_end_time = log_time_ns
+        index = builder.message_indices.get(channel_id)
+        if not index:
+            index = builder.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                       records=[])
+        buffer = builder.record_writer._buffer
+        index.records.append((log_time_ns, buffer.tell()))
+        builder.num_messages += 1
+        buffer.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIXED_SIZE + len(data),
+                                        channel_id, 0, log_time_ns, publish))
+        buffer.write(data)
+        if buffer.tell() > self._chunk_size:
+            self._writer._Writer__maybe_finalize_chunk()  # type: ignore[attr-defined]
         self.message_count += 1
 
     def finish(self) -> None:
@@ -273,18 +317,96 @@ class _File:
                          for channel_id, channel in summary.channels.items()}
         self.message_count = summary.statistics.message_count if summary.statistics else None
 
+        self._summary = summary
+
     def messages(self, topics: set[str] | None) -> Iterator[BagMessage]:
         try:
-            for schema, channel, message in self.reader.iter_messages(
-                    topics=sorted(topics) if topics is not None else None,
-                    log_time_order=True):
-                bag_channel = self.channels.get(channel.id) or _channel(schema, channel)
-                yield BagMessage(channel=bag_channel, log_time_ns=message.log_time,
-                                 publish_time_ns=message.publish_time, data=bytes(message.data))
+            chunks = self._chunks_in_order(topics)
+            if chunks is None:
+                yield from self._messages_through_mcap(topics)
+                return
+            for chunk_index in chunks:
+                yield from self._chunk_messages(chunk_index, topics)
         except (McapError, ValueError, EOFError, OSError, KeyError, struct.error,
                 OverflowError) as err:
             raise BagError(f'{self.path}: corrupt data after the messages read so far '
                            f'({err or type(err).__name__})') from err
+
+    def _chunks_in_order(self, topics: set[str] | None) -> list[ChunkIndex] | None:
+        """The chunks to read, when reading them one after the other gives log-time order.
+
+        That is when no two chunks overlap in log time (a shared boundary time is fine if the
+        earlier chunk also comes first in the file: mcap breaks ties by file position), as in
+        every bag written in time order. Otherwise None: mcap's reader merges the messages.
+        Chunks mcap would skip for ``topics`` (by their message indexes) are skipped too.
+        """
+        summary = self._summary
+        if not summary.chunk_indexes:
+            return None
+        chunks = sorted(summary.chunk_indexes,
+                        key=lambda index: (index.message_start_time, index.chunk_start_offset))
+        for earlier, later in itertools.pairwise(chunks):
+            if earlier.message_end_time > later.message_start_time or (
+                    earlier.message_end_time == later.message_start_time
+                    and earlier.chunk_start_offset > later.chunk_start_offset):
+                return None
+        if topics is None:
+            return chunks
+        return [index for index in chunks if not index.message_index_offsets or any(
+            summary.channels[channel_id].topic in topics
+            for channel_id in index.message_index_offsets)]
+
+    def _chunk_messages(self, chunk_index: ChunkIndex,
+                        topics: set[str] | None) -> list[BagMessage]:
+        """One chunk's messages in log-time order (file order among equal times), as mcap.
+
+        The whole chunk is read and checked (CRC) before any of its messages is returned, as
+        mcap's reader does; records are parsed with precompiled structs.
+        """
+        self.stream.seek(chunk_index.chunk_start_offset + _RECORD_HEAD.size)
+        chunk = Chunk.read(ReadDataStream(self.stream))
+        stream, size = get_chunk_data_stream(chunk, validate_crc=True)
+        data = stream.read(size)
+        channels = self.channels
+        messages: list[BagMessage] = []
+        position, end = 0, len(data)
+        while position < end:
+            opcode, length = _RECORD_HEAD.unpack_from(data, position)
+            position += _RECORD_HEAD.size
+            if opcode == Opcode.MESSAGE:
+                if length < _MESSAGE_FIXED_SIZE or position + length > end:
+                    return self._records_through_mcap(chunk, topics)
+                channel_id, _, log_time, publish_time = _MESSAGE_FIELDS.unpack_from(
+                    data, position)
+                channel = channels[channel_id]  # KeyError (corrupt) as mcap's reader
+                if topics is None or channel.topic in topics:
+                    messages.append(BagMessage(
+                        channel=channel, log_time_ns=log_time, publish_time_ns=publish_time,
+                        data=data[position + _MESSAGE_FIXED_SIZE:position + length]))
+            position += length
+        if any(earlier.log_time_ns > later.log_time_ns
+               for earlier, later in itertools.pairwise(messages)):
+            messages.sort(key=lambda message: message.log_time_ns)
+        return messages
+
+    def _records_through_mcap(self, chunk: Chunk, topics: set[str] | None) -> list[BagMessage]:
+        """A chunk with an odd record (too short, or past the end) read as mcap reads it."""
+        messages = [BagMessage(channel=self.channels[record.channel_id],
+                               log_time_ns=record.log_time, publish_time_ns=record.publish_time,
+                               data=bytes(record.data))
+                    for record in breakup_chunk(chunk, validate_crc=True)
+                    if isinstance(record, Message)]
+        messages = [message for message in messages
+                    if topics is None or message.channel.topic in topics]
+        messages.sort(key=lambda message: message.log_time_ns)
+        return messages
+
+    def _messages_through_mcap(self, topics: set[str] | None) -> Iterator[BagMessage]:
+        for schema, channel, message in self.reader.iter_messages(
+                topics=sorted(topics) if topics is not None else None, log_time_order=True):
+            bag_channel = self.channels.get(channel.id) or _channel(schema, channel)
+            yield BagMessage(channel=bag_channel, log_time_ns=message.log_time,
+                             publish_time_ns=message.publish_time, data=bytes(message.data))
 
 
 class BagReader:

@@ -1,0 +1,63 @@
+"""BagWriter.write and BagReader.messages take shortcuts past mcap: same bytes, same order."""
+
+from __future__ import annotations
+
+import random
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+
+from tract_estimator.io.bags import BagReader, BagWriter, OfferedQos
+from tract_estimator.io.cdr import encode_wheel_quad
+from tract_estimator.io.topics import INPUT_TOPICS
+
+
+class _McapWriter(BagWriter):
+    """BagWriter writing each message through mcap's own ``Writer.add_message``."""
+
+    def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
+              publish_time_ns: int | None = None) -> None:
+        self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=data,
+                                 publish_time=log_time_ns if publish_time_ns is None
+                                 else publish_time_ns)
+        self.message_count += 1
+
+
+def _write(writer: BagWriter, *, seed: int, count: int, shuffle: int) -> None:
+    rng = random.Random(seed)
+    ids = [writer.add_topic(f'/{name}', type_name, qos=OfferedQos.SENSOR_DATA)
+           for name, type_name in INPUT_TOPICS.items()]
+    for index in range(count):
+        log_time = 1_000_000 * index + rng.randrange(shuffle) * 1_000_000
+        data = encode_wheel_quad(log_time, 'f' * rng.randrange(5), (rng.random(),) * 4)
+        publish = None if index % 3 else log_time + 5
+        writer.write(rng.choice(ids), log_time, data, publish_time_ns=publish)
+
+
+@pytest.mark.parametrize(('chunk_size', 'shuffle'), [(1024, 1), (1024, 400), (1 << 20, 50)])
+def test_write_matches_mcap_add_message(tmp_path: Path, chunk_size: int, shuffle: int) -> None:
+    """Same file, byte for byte, as mcap's add_message: in order, shuffled, one chunk or many."""
+    with BagWriter(tmp_path / 'fast.mcap', chunk_size=chunk_size) as fast:
+        _write(fast, seed=3, count=3000, shuffle=shuffle)
+    with _McapWriter(tmp_path / 'mcap.mcap', chunk_size=chunk_size) as reference:
+        _write(reference, seed=3, count=3000, shuffle=shuffle)
+    assert (tmp_path / 'fast.mcap').read_bytes() == (tmp_path / 'mcap.mcap').read_bytes()
+
+
+@pytest.mark.parametrize('shuffle', [1, 3, 400])
+@pytest.mark.parametrize('topics', [None, {'/gear'}])
+def test_messages_in_mcap_log_time_order(tmp_path: Path, shuffle: int,
+                                         topics: set[str] | None) -> None:
+    """Messages, times and bytes come in mcap's log-time order, overlapping chunks or not."""
+    path = tmp_path / 'bag.mcap'
+    with BagWriter(path, chunk_size=2048) as writer:
+        _write(writer, seed=5, count=2000, shuffle=shuffle)
+    with path.open('rb') as stream:
+        expected = [(channel.topic, message.log_time, message.publish_time, message.data)
+                    for _, channel, message in make_reader(stream).iter_messages(
+                        topics=sorted(topics) if topics else None, log_time_order=True)]
+    with BagReader(path) as reader:
+        got = [(message.channel.topic, message.log_time_ns, message.publish_time_ns,
+                message.data) for message in reader.messages(topics)]
+    assert got == expected
