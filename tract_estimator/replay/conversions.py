@@ -9,8 +9,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from tract_estimator.io.cdr import encode_torque_cap, encode_traction_state, encode_wheel_quad
+from tract_estimator.io.bags import MESSAGE_ENCODING, SCHEMA_ENCODING, BagChannel
+from tract_estimator.io.cdr import (
+    decode_fixed,
+    encode_torque_cap,
+    encode_traction_state,
+    encode_wheel_quad,
+)
 from tract_estimator.io.errors import BagError
+from tract_estimator.io.msgdefs import message_definition
 from tract_estimator.runtime import (
     EstimatorOutput,
     GearSample,
@@ -68,6 +75,56 @@ def to_input(name: InputName, message: Any, log_time_ns: int, *, topic: str) -> 
         raise BagError(f'topic {topic}: message at log time {log_time_ns} ns lacks the fields '
                        f'of {name} in interfaces.md ({err})') from err
     return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=frame_id, sample=sample)
+
+
+FIXED_LAYOUTS = {
+    'tract_estimator_msgs/EngineTorque': 'engine_torque',
+    'tract_estimator_msgs/GearState': 'gear_state',
+    'tract_estimator_msgs/WheelSpeeds': 'wheel_quad',
+    'tract_estimator_msgs/WheelLoads': 'wheel_quad',
+    'tract_estimator_msgs/TractionState': 'traction_state',
+}
+"""Types :func:`tract_estimator.io.cdr.decode_fixed` reads, by short type name."""
+
+
+def fixed_layout(channel: BagChannel, short_type: str) -> str | None:
+    """The ``decode_fixed`` kind of ``channel`` when its schema is our installed definition.
+
+    Only then is the layout known without parsing the schema; any other schema (another
+    writer's text, an older version) returns None and is decoded by ``mcap_ros2``.
+    """
+    kind = FIXED_LAYOUTS.get(short_type)
+    if kind is None or channel.message_encoding != MESSAGE_ENCODING or (
+            channel.schema_encoding != SCHEMA_ENCODING):
+        return None
+    try:
+        definition = message_definition(short_type)
+    except BagError:
+        return None
+    return kind if channel.schema_data == definition.text.encode('utf-8') else None
+
+
+def input_from_cdr(name: InputName, kind: str, data: bytes,
+                   log_time_ns: int) -> InputMessage | None:
+    """Like :func:`to_input` on the decoded message, straight from CDR of ``kind``.
+
+    None when the bytes are not exactly that layout (the caller then decodes them in full).
+    """
+    decoded = decode_fixed(kind, data)
+    if decoded is None:
+        return None
+    header, values = decoded
+    stamp = header.stamp_ns or log_time_ns
+    sample: TorqueSample | GearSample | WheelSpeedSample
+    if name is InputName.ENGINE_TORQUE:
+        sample = TorqueSample(stamp_ns=stamp, torque_nm=float(values[0]))
+    elif name is InputName.GEAR:
+        sample = GearSample(stamp_ns=stamp, gear=int(values[0]))
+    else:
+        sample = WheelSpeedSample(stamp_ns=stamp, wheel_speeds_radps=(
+            float(values[0]), float(values[1]), float(values[2]), float(values[3])))
+    return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=header.frame_id,
+                        sample=sample)
 
 
 @dataclass(frozen=True, slots=True)

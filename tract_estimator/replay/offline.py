@@ -7,21 +7,46 @@ message yields one set of outputs, written on ``wheel_loads``, ``traction_state`
 stamp. Every message of the input bag is copied through unchanged (same bytes, schema and
 channel metadata), except messages on the output topics, which the new outputs replace.
 Nothing depends on the wall clock, so a replay is deterministic.
+
+Inputs whose schema is our installed definition are read straight from their CDR bytes
+(``io.cdr.decode_fixed``); anything else goes through ``mcap_ros2``. Without a caller's
+:class:`ReplayLog`, the summary is kept as running totals (:class:`RunningSummary`), so memory
+stays flat however long the bag.
 """
 
 from __future__ import annotations
 
+import math
 import os
+from array import array
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
+import numpy as np
+
+from tract_estimator.core.loads import WHEEL_NAMES
 from tract_estimator.core.params import TractionParams
-from tract_estimator.io.bags import BagReader, BagWriter, OfferedQos
+from tract_estimator.io.bags import BagMessage, BagReader, BagWriter, OfferedQos
+from tract_estimator.io.cdr import decode_fixed
 from tract_estimator.io.errors import BagError
-from tract_estimator.io.topics import OUTPUT_TOPICS, topic_name
-from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
-from tract_estimator.replay.conversions import InputMessage, encode_outputs, to_input
+from tract_estimator.io.topics import OUTPUT_TOPICS, topic_name, type_short_name
+from tract_estimator.replay.analysis import (
+    TRUTH_MATCH_TOLERANCE_NS,
+    ReplayLog,
+    ReplaySummary,
+    WheelLoadError,
+)
+from tract_estimator.replay.conversions import (
+    InputMessage,
+    encode_outputs,
+    fixed_layout,
+    header_stamp_ns,
+    input_from_cdr,
+    to_input,
+    wheel_values,
+)
 from tract_estimator.replay.topics import find_topics
 from tract_estimator.runtime import (
     Estimator,
@@ -29,6 +54,7 @@ from tract_estimator.runtime import (
     EstimatorSettings,
     GearSample,
     InputName,
+    Status,
     TorqueSample,
     WheelSpeedSample,
 )
@@ -108,13 +134,16 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
     bag, out = Path(bag_path), Path(out_path)
     if out.exists() and bag.exists() and out.resolve() == bag.resolve():
         raise BagError(f'{out}: the output would overwrite the input bag')
-    log = log if log is not None else ReplayLog()
+    # Without a caller's log only the summary is needed: keep running totals, not every row.
+    record: ReplayLog | RunningSummary = log if log is not None else RunningSummary()
     with BagReader(bag) as reader:
         topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
         inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
         truth = {topic: relative for relative, topic in topics.truth.items()}
         outputs = {relative: topic_name(topics.namespace, relative) for relative in OUTPUT_TOPICS}
         replaced = set(outputs.values())
+        layouts = {channel.key: fixed_layout(channel, type_short_name(channel.type_name))
+                   for channel in reader.channels}
         estimator = Estimator(params, settings.estimator)
         total = reader.message_count or 0
         interrupted = False
@@ -125,6 +154,8 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
             output_ids = {relative: writer.add_topic(topic, OUTPUT_TOPICS[relative],
                                                      qos=OfferedQos.RELIABLE)
                           for relative, topic in outputs.items()}
+            loads_id, state_id, cap_id = (output_ids['wheel_loads'],
+                                          output_ids['traction_state'], output_ids['torque_cap'])
             for index, message in enumerate(reader.messages()):
                 if should_stop is not None and should_stop():
                     interrupted = True
@@ -137,31 +168,202 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
                 channel_id = copied.get(channel.key)
                 if channel_id is None:
                     channel_id = copied[channel.key] = writer.add_channel(channel)
-                writer.write(channel_id, message.log_time_ns, message.data,
+                log_time = message.log_time_ns
+                writer.write(channel_id, log_time, message.data,
                              publish_time_ns=message.publish_time_ns)
-                log.copied_messages += 1
+                record.copied_messages += 1
                 name = inputs.get(channel.topic)
                 if name is not None:
-                    decoded = to_input(name, reader.decode(message), message.log_time_ns,
-                                       topic=channel.topic)
-                    log.add_input(decoded)
+                    kind = layouts.get(channel.key)
+                    decoded = None if kind is None else input_from_cdr(
+                        name, kind, message.data, log_time)
+                    if decoded is None:
+                        decoded = to_input(name, reader.decode(message), log_time,
+                                           topic=channel.topic)
+                    record.add_input(decoded)
                     output = feed(estimator, decoded)
                     if output is None:
                         continue
                     encoded = encode_outputs(output, decoded.frame_id)
-                    for relative, data in (('wheel_loads', encoded.wheel_loads),
-                                           ('traction_state', encoded.traction_state),
-                                           ('torque_cap', encoded.torque_cap)):
-                        writer.write(output_ids[relative], message.log_time_ns, data)
-                    log.add_output(message.log_time_ns, output)
+                    writer.write(loads_id, log_time, encoded.wheel_loads)
+                    writer.write(state_id, log_time, encoded.traction_state)
+                    writer.write(cap_id, log_time, encoded.torque_cap)
+                    record.add_output(log_time, output)
                 elif channel.topic in truth:
-                    try:
-                        log.add_truth(truth[channel.topic], message.log_time_ns,
-                                      reader.decode(message))
-                    except (AttributeError, TypeError, ValueError) as err:
-                        raise BagError(f'{bag}: truth topic {channel.topic} does not have the '
-                                       f'fields of its type: {err}') from err
+                    _record_truth(record, reader, message, truth[channel.topic],
+                                  layouts.get(channel.key), source=bag)
         if progress is not None and not interrupted:
             progress(1.0)
-    return log.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
-                       interrupted=interrupted)
+    return record.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
+                          interrupted=interrupted)
+
+
+def _record_truth(record: ReplayLog | RunningSummary, reader: BagReader, message: BagMessage,
+                  relative: str, kind: str | None, *, source: Path) -> None:
+    """Decode a truth message (every one, so that a bad one is an error) and record it."""
+    channel = message.channel
+    if isinstance(record, RunningSummary) and kind is not None:
+        decoded = decode_fixed(kind, message.data)
+        if decoded is not None:
+            header, values = decoded
+            if relative == 'truth/wheel_loads':
+                record.add_truth_loads(header.stamp_ns or message.log_time_ns,
+                                       (float(values[0]), float(values[1]),
+                                        float(values[2]), float(values[3])))
+            return
+    try:
+        record.add_truth(relative, message.log_time_ns, reader.decode(message))
+    except (AttributeError, TypeError, ValueError) as err:
+        raise BagError(f'{source}: truth topic {channel.topic} does not have the '
+                       f'fields of its type: {err}') from err
+
+
+class RunningSummary:
+    """What :meth:`ReplayLog.summary` computes, kept as running totals while replaying.
+
+    The same numbers, bit for bit (``tests/replay/test_running_summary.py`` compares the two on
+    every committed bag), in memory that does not grow with the bag but for 8 bytes per output
+    (the stamp gaps, for the median period that weights the last output) and, only in bags
+    with truth topics, the stamps and loads of the truth and of the OK outputs (80 bytes per
+    pair) for the nearest-stamp comparison.
+    """
+
+    def __init__(self) -> None:
+        """Start with nothing seen."""
+        self.copied_messages = 0
+        self._inputs = dict.fromkeys(InputName, 0)
+        self._first_stamp_ns: int | None = None
+        self._first_log_ns: int | None = None
+        self._last_log_ns: int | None = None
+        self._status_counts = dict.fromkeys(Status, 0)
+        self._outputs = 0
+        self._previous: tuple[int, bool, bool] | None = None
+        """Stamp of the previous output, whether it was OK beyond the limit, cap active."""
+        self._gaps_ns = array('q')
+        self._over_s: float = 0
+        self._active_s: float = 0
+        self._min_margin: float | None = None
+        self._min_margin_stamp_ns = 0
+        self._truth_stamps = array('q')
+        self._truth_loads = array('d')
+        self._ok_stamps = array('q')
+        self._ok_loads = array('d')
+
+    def add_input(self, message: InputMessage) -> None:
+        """Count an input message."""
+        if self._first_stamp_ns is None:
+            self._first_stamp_ns = message.sample.stamp_ns
+        if self._first_log_ns is None:
+            self._first_log_ns = message.log_time_ns
+        self._last_log_ns = message.log_time_ns
+        self._inputs[message.name] += 1
+
+    def add_output(self, log_time_ns: int, output: EstimatorOutput) -> None:
+        """Take one output into the totals."""
+        stamp = output.stamp_ns
+        if self._previous is not None:
+            earlier, over, active = self._previous
+            self._gaps_ns.append(stamp - earlier)
+            self._weigh((stamp - earlier) * 1e-9, over, active)
+        self._outputs += 1
+        self._status_counts[output.status] += 1
+        margin = output.estimate.margin
+        ok = output.status == Status.OK
+        if ok:
+            if self._min_margin is None or margin < self._min_margin:
+                self._min_margin, self._min_margin_stamp_ns = margin, stamp
+            self._ok_stamps.append(stamp)
+            self._ok_loads.extend(output.estimate.loads.as_tuple())
+        self._previous = (stamp, ok and margin < 0.0, bool(int(output.cap_active)))
+
+    def _weigh(self, duration_s: float, over: bool, active: bool) -> None:
+        if over:
+            self._over_s += duration_s
+        if active:
+            self._active_s += duration_s
+
+    def add_truth_loads(self, stamp_ns: int, loads_n: tuple[float, float, float, float]) -> None:
+        """Keep a ``truth/wheel_loads`` sample for the comparison."""
+        self._truth_stamps.append(stamp_ns)
+        self._truth_loads.extend(loads_n)
+
+    def add_truth(self, relative: str, log_time_ns: int, message: Any) -> None:
+        """Take a decoded truth message, reading the fields :meth:`ReplayLog.add_truth` reads."""
+        stamp = header_stamp_ns(message) or log_time_ns
+        if relative == 'truth/wheel_loads':
+            self.add_truth_loads(stamp, wheel_values(message))
+        else:
+            (float(message.drive_force_n), float(message.traction_limit_n),
+             float(message.margin), float(message.speed_mps), float(message.accel_mps2),
+             float(message.friction_coefficient),
+             *(float(slip) for slip in message.slip_ratio), int(message.status))
+
+    def _load_errors(self) -> tuple[int, tuple[WheelLoadError, ...]]:
+        """Nearest truth sample within the tolerance per OK output, as ReplayLog does it."""
+        if not self._truth_stamps or not self._ok_stamps:
+            return 0, ()
+        order = np.argsort(np.frombuffer(self._truth_stamps, dtype=np.int64), kind='stable')
+        truth_stamps = np.frombuffer(self._truth_stamps, dtype=np.int64)[order]
+        truth_loads = np.frombuffer(self._truth_loads).reshape(-1, 4)[order]
+        stamps = np.frombuffer(self._ok_stamps, dtype=np.int64)
+        position = np.searchsorted(truth_stamps, stamps, side='left')
+        count = truth_stamps.size
+        left = np.clip(position - 1, 0, count - 1)
+        right = np.clip(position, 0, count - 1)
+        left_gap = np.abs(truth_stamps[left] - stamps)
+        right_gap = np.abs(truth_stamps[right] - stamps)
+        use_left = (position >= 1) & (left_gap <= TRUTH_MATCH_TOLERANCE_NS)
+        use_right = (position < count) & (right_gap <= TRUTH_MATCH_TOLERANCE_NS) & (
+            ~use_left | (right_gap < left_gap))
+        matched = use_left | use_right
+        if not matched.any():
+            return 0, ()
+        best = np.where(use_right, right, left)[matched]
+        estimates = np.frombuffer(self._ok_loads).reshape(-1, 4)[matched]
+        truths = truth_loads[best]
+        errors = []
+        pairs = int(matched.sum())
+        for wheel_index, wheel in enumerate(WHEEL_NAMES):
+            diffs = estimates[:, wheel_index] - truths[:, wheel_index]
+            mean_true = math.fsum(truths[:, wheel_index].tolist()) / pairs
+            rms = math.sqrt(math.fsum((diffs * diffs).tolist()) / pairs)
+            largest = float(np.max(np.abs(diffs)))
+            scale = 100.0 / mean_true if mean_true > 0.0 else math.nan
+            errors.append(WheelLoadError(wheel=wheel, rms_n=rms, max_n=largest,
+                                         rms_pct=rms * scale, max_pct=largest * scale))
+        return pairs, tuple(errors)
+
+    def summary(self, *, bag: str, output: str, namespace: str,
+                interrupted: bool) -> ReplaySummary:
+        """The summary of everything taken in."""
+        over, active = self._over_s, self._active_s
+        if self._previous is not None:
+            last = 0.0
+            if self._gaps_ns:
+                ordered = np.sort(np.frombuffer(self._gaps_ns, dtype=np.int64))
+                middle = ordered.size // 2
+                if ordered.size % 2:
+                    last = int(ordered[middle]) * 1e-9
+                else:
+                    last = (int(ordered[middle - 1]) * 1e-9 + int(ordered[middle]) * 1e-9) / 2
+            _, last_over, last_active = self._previous
+            if last_over:
+                over += last
+            if last_active:
+                active += last
+        min_time = None
+        if self._min_margin is not None:
+            min_time = (self._min_margin_stamp_ns - (self._first_stamp_ns or 0)) * 1e-9
+        compared, load_errors = self._load_errors()
+        span = 0.0
+        if self._first_log_ns is not None and self._last_log_ns is not None:
+            span = (self._last_log_ns - self._first_log_ns) * 1e-9
+        return ReplaySummary(
+            bag=bag, output=output, namespace=namespace, duration_s=span,
+            input_messages={name.value: count for name, count in self._inputs.items()},
+            copied_messages=self.copied_messages, outputs=self._outputs,
+            status_counts={member.name.lower(): count
+                           for member, count in self._status_counts.items()},
+            min_margin=self._min_margin, min_margin_time_s=min_time, time_over_limit_s=over,
+            cap_active_s=active, truth_compared=compared, load_errors=load_errors,
+            interrupted=interrupted)
