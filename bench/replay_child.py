@@ -1,7 +1,7 @@
 """``python -m bench.replay_child BAG PARAMS OUT``: one library replay, then a JSON line.
 
-Run in a fresh interpreter by :func:`bench.replay_throughput.replay_in_child`, so that its peak
-resident set is that of this replay alone.
+Run in a fresh interpreter by :func:`bench.replay_throughput.replay_in_child`; the peak resident
+set it prints (``VmHWM`` of ``/proc/self/status``, reset by exec) is that of this replay alone.
 """
 
 from __future__ import annotations
@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from pathlib import Path
 
 from tract_estimator.io.params_file import load_params
 from tract_estimator.replay import replay_offline
@@ -21,8 +22,11 @@ def main(argv: list[str]) -> int:
     start = time.perf_counter()
     summary = replay_offline(bag, params, out)
     wall_s = time.perf_counter() - start
+    peak_kib = next(int(line.split()[1]) for line in
+                    Path('/proc/self/status').read_text().splitlines()
+                    if line.startswith('VmHWM:'))
     print(json.dumps({'messages': summary.copied_messages, 'outputs': summary.outputs,
-                      'wall_s': wall_s}))
+                      'wall_s': wall_s, 'peak_rss_kib': peak_kib}))
     return 0
 
 

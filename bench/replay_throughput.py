@@ -7,13 +7,12 @@ and ``iter_decoded_messages()``; best of a few runs of each. The real-time facto
 duration over the replay's wall time.
 
 Memory: peak resident set of a fresh process replaying a one-hour synthetic 100 Hz bag, against
-one replaying a one-minute bag (``os.wait4`` gives each child's own ``ru_maxrss``).
+one replaying a one-minute bag (each child reports its own ``VmHWM``).
 """
 
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 import time
@@ -120,20 +119,23 @@ class PeakMemory:
 
 
 def replay_in_child(bag: Path, params_path: Path, out: Path) -> PeakMemory:
-    """Replay ``bag`` in a fresh interpreter; its own peak RSS from ``os.wait4``."""
+    """Replay ``bag`` in a fresh interpreter; the peak RSS it reports of itself.
+
+    Not ``wait4``'s ``ru_maxrss``: on Linux that also counts the parent's pages at the fork.
+    """
     process = subprocess.Popen(
         [sys.executable, '-m', 'bench.replay_child', str(bag), str(params_path), str(out)],
         stdout=subprocess.PIPE, text=True, cwd=Path(__file__).resolve().parent.parent)
     assert process.stdout is not None
     report = process.stdout.read()
-    _, status, usage = os.wait4(process.pid, 0)
-    process.returncode = os.waitstatus_to_exitcode(status)
+    process.wait()
     out.unlink(missing_ok=True)
     if process.returncode != 0:
         raise RuntimeError(f'replay of {bag} failed with exit code {process.returncode}')
     result = json.loads(report)
     return PeakMemory(bag=bag, messages=int(result['messages']),
-                      peak_rss_mib=usage.ru_maxrss / 1024.0, wall_s=float(result['wall_s']))
+                      peak_rss_mib=int(result['peak_rss_kib']) / 1024.0,
+                      wall_s=float(result['wall_s']))
 
 
 def memory_rows(long: PeakMemory, short: PeakMemory, *, long_label: str,

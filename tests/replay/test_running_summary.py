@@ -30,13 +30,15 @@ def test_running_summary_equals_the_log_summary(repo_root: Path, tmp_path: Path,
 
 
 def _odd_bag(path: Path) -> Path:
-    """Stale and rejected inputs, a late torque, jittered stamps, a zero stamp, cap active."""
+    """Stale and rejected inputs, jittered stamps, a zero stamp, a long gap, cap active."""
     with BagWriter(path) as writer:
         ids = {name: writer.add_topic(f'/{name}', type_name, qos=OfferedQos.SENSOR_DATA)
                for name, type_name in INPUT_TOPICS.items()}
         start = 1_000_000_000_000
         for index in range(400):
             stamp = start + index * 10_000_000 + (index * 7919) % 3_000_000
+            if index >= 350:  # a 3 s silence: a stamp gap beyond 32-bit nanoseconds
+                stamp += 3_000_000_000
             if index > 20 and not 150 < index < 220:  # torque missing for a while: STALE
                 torque = math.nan if index % 37 == 0 else 900.0 * (index % 3)
                 writer.write(ids['engine_torque'], stamp, encode_engine_torque(stamp, 'b',

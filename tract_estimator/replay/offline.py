@@ -135,9 +135,10 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
     if out.exists() and bag.exists() and out.resolve() == bag.resolve():
         raise BagError(f'{out}: the output would overwrite the input bag')
     # Without a caller's log only the summary is needed: keep running totals, not every row.
-    record: ReplayLog | RunningSummary = log if log is not None else RunningSummary()
     with BagReader(bag) as reader:
         topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
+        record: ReplayLog | RunningSummary = log if log is not None else RunningSummary(
+            compare_truth=bool(topics.truth))
         inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
         truth = {topic: relative for relative, topic in topics.truth.items()}
         outputs = {relative: topic_name(topics.namespace, relative) for relative in OUTPUT_TOPICS}
@@ -222,15 +223,16 @@ class RunningSummary:
     """What :meth:`ReplayLog.summary` computes, kept as running totals while replaying.
 
     The same numbers, bit for bit (``tests/replay/test_running_summary.py`` compares the two on
-    every committed bag), in memory that does not grow with the bag but for 8 bytes per output
-    (the stamp gaps, for the median period that weights the last output) and, only in bags
-    with truth topics, the stamps and loads of the truth and of the OK outputs (80 bytes per
-    pair) for the nearest-stamp comparison.
+    every committed bag), in memory that grows by 4 bytes per output (the stamp gaps, for the
+    median period that weights the last output) and, only in bags with truth topics, by the
+    stamps and loads of the truth and of the OK outputs (80 bytes per pair) for the
+    nearest-stamp comparison; not by whole rows of Python objects.
     """
 
-    def __init__(self) -> None:
-        """Start with nothing seen."""
+    def __init__(self, *, compare_truth: bool) -> None:
+        """Start with nothing seen; keep OK outputs' loads only to ``compare_truth``."""
         self.copied_messages = 0
+        self._compare_truth = compare_truth
         self._inputs = dict.fromkeys(InputName, 0)
         self._first_stamp_ns: int | None = None
         self._first_log_ns: int | None = None
@@ -239,7 +241,8 @@ class RunningSummary:
         self._outputs = 0
         self._previous: tuple[int, bool, bool] | None = None
         """Stamp of the previous output, whether it was OK beyond the limit, cap active."""
-        self._gaps_ns = array('q')
+        self._gaps_ns = array('i')
+        """Stamp gaps [ns]; 32 bits while they fit (4 bytes per output at any usual rate)."""
         self._over_s: float = 0
         self._active_s: float = 0
         self._min_margin: float | None = None
@@ -263,7 +266,11 @@ class RunningSummary:
         stamp = output.stamp_ns
         if self._previous is not None:
             earlier, over, active = self._previous
-            self._gaps_ns.append(stamp - earlier)
+            try:
+                self._gaps_ns.append(stamp - earlier)
+            except OverflowError:  # a gap beyond +-2.1 s: widen to 64 bits, once
+                self._gaps_ns = array('q', self._gaps_ns)
+                self._gaps_ns.append(stamp - earlier)
             self._weigh((stamp - earlier) * 1e-9, over, active)
         self._outputs += 1
         self._status_counts[output.status] += 1
@@ -272,8 +279,9 @@ class RunningSummary:
         if ok:
             if self._min_margin is None or margin < self._min_margin:
                 self._min_margin, self._min_margin_stamp_ns = margin, stamp
-            self._ok_stamps.append(stamp)
-            self._ok_loads.extend(output.estimate.loads.as_tuple())
+            if self._compare_truth:
+                self._ok_stamps.append(stamp)
+                self._ok_loads.extend(output.estimate.loads.as_tuple())
         self._previous = (stamp, ok and margin < 0.0, bool(int(output.cap_active)))
 
     def _weigh(self, duration_s: float, over: bool, active: bool) -> None:
@@ -340,7 +348,9 @@ class RunningSummary:
         if self._previous is not None:
             last = 0.0
             if self._gaps_ns:
-                ordered = np.sort(np.frombuffer(self._gaps_ns, dtype=np.int64))
+                ordered = np.frombuffer(self._gaps_ns, dtype=np.dtype(
+                    f'i{self._gaps_ns.itemsize}'))
+                ordered.sort()  # in place: no second copy of the gaps at the peak
                 middle = ordered.size // 2
                 if ordered.size % 2:
                     last = int(ordered[middle]) * 1e-9
