@@ -197,9 +197,10 @@ class TractEstimatorNode(Node):
         with self._lock:
             output = self._estimator.on_wheel_speeds(wheel_speed_sample(msg, now_ns))
         header = output_header(output, msg.header.frame_id)
-        self._wheel_loads_pub.publish(wheel_loads_msg(output, header))
-        self._traction_state_pub.publish(traction_state_msg(output, header))
+        # The cap first: it is what a torque controller waits for.
         self._torque_cap_pub.publish(torque_cap_msg(output, header))
+        self._traction_state_pub.publish(traction_state_msg(output, header))
+        self._wheel_loads_pub.publish(wheel_loads_msg(output, header))
         self._diagnostics.on_output(output)
 
     def _report(self) -> None:
