@@ -159,6 +159,10 @@ class _Axle:
 class LongitudinalSimulator:
     """Simulates one scenario on one vehicle; iterate :meth:`run` for the output samples.
 
+    A closed loop drives it step by step instead: :meth:`sample` at each output instant, then
+    :meth:`step` with its own torque request until the next one (``time_s`` and
+    ``steps_taken`` count the steps).
+
     Args:
         params: The vehicle and drivetrain (its road friction is ignored: the scenario's
             friction profile is the truth).
@@ -187,6 +191,7 @@ class LongitudinalSimulator:
         self.speed_mps = 0.0
         self.distance_m = 0.0
         self.time_s = 0.0
+        self.steps_taken = 0
         self._ground_force_n = 0.0
         self._accel_mps2 = 0.0
         self._noise = random.Random(self.settings.noise.seed) if self.settings.noise else None
@@ -211,8 +216,20 @@ class LongitudinalSimulator:
         return wheel_loads(self.model, self._ground_force_n, direction=direction,
                            speed_mps=abs(self.speed_mps)).as_tuple()
 
-    def _step(self, requested_torque_nm: float, gear: int) -> float:
-        """Advance one step; return the delivered engine torque [N m]."""
+    def step(self, requested_torque_nm: float, gear: int) -> float:
+        """Advance one integration step (``settings.step_s``) with the engine asked for torque.
+
+        This is the per-step API a closed loop drives (:mod:`tract_estimator.prototype`);
+        :meth:`run` is this method fed from the scenario's torque profile and gear schedule.
+
+        Args:
+            requested_torque_nm: Torque asked of the engine over the step [N m] (after any shift
+                torque cut); the rev limiter may deliver less.
+            gear: Gear engaged over the step.
+
+        Returns:
+            The engine torque delivered over the step [N m], as its ECU would report it.
+        """
         settings, model = self.settings, self.model
         dt, radius = settings.step_s, model.tire_radius_m
         wheel_inertia = self.params.vehicle.wheel_inertia_kgm2
@@ -311,6 +328,9 @@ class LongitudinalSimulator:
         self.distance_m += self.speed_mps * dt
         self._ground_force_n = sum(f for f, driven in zip(forces, self._driven, strict=True)
                                    if driven)
+        # A count times the step, not a running sum: sample times stay exact multiples.
+        self.steps_taken += 1
+        self.time_s = self.steps_taken * dt
         return engine_torque
 
     def _update_differentials(self, delta: list[float], mass: list[list[float]],
@@ -340,7 +360,14 @@ class LongitudinalSimulator:
                 delta[right] = mean - self.omega[right]
                 axle.stuck = True
 
-    def _sample(self, engine_torque_nm: float, gear: int) -> SimSample:
+    def sample(self, engine_torque_nm: float, gear: int) -> SimSample:
+        """What the sensors and the truth say now (at :attr:`time_s`).
+
+        Args:
+            engine_torque_nm: The engine torque of the last step (what :meth:`step` returned; 0
+                before the first step), reported with the torque noise when noise is on.
+            gear: The gear of the last step.
+        """
         radius = self.model.tire_radius_m
         speed = self.speed_mps
         denominator = max(abs(speed), self.settings.slip_speed_floor_mps)
@@ -374,11 +401,10 @@ class LongitudinalSimulator:
         for step in range(total_steps + 1):
             time_s = step * settings.step_s
             if step % steps_per_output == 0:
-                yield self._sample(engine_torque, gear)
+                yield self.sample(engine_torque, gear)
             if step == total_steps:
                 break
             gear = scenario.gears.gear(time_s)
             requested = (scenario.torque.torque_nm(time_s)
                          * scenario.gears.torque_factor(time_s))
-            engine_torque = self._step(requested, gear)
-            self.time_s = (step + 1) * settings.step_s
+            engine_torque = self.step(requested, gear)
