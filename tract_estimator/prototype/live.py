@@ -1,0 +1,277 @@
+"""``--live``: the closed loop through DDS, with the real estimator node as a separate process.
+
+The simulator side is an rclpy node in this process. At each control instant it publishes
+``/clock`` (the node runs with ``use_sim_time``), then ``engine_torque``, ``gear`` (when due)
+and ``wheel_speeds``, all stamped with the instant, and waits until the node's
+``wheel_loads``, ``traction_state`` and ``torque_cap`` with that stamp have arrived; only then
+does the controller act and the car move on. This lock-step makes a live run deterministic:
+the node's Estimator sees the same samples in the same order as the in-process one, so its
+outputs are bitwise the same (they are compared at every instant, see :class:`ShadowedLink`).
+
+Inputs are best effort (sensor-data QoS, as the node subscribes them), so a sample can be lost
+while discovery settles: when no answer has come after ``resend_after_s``, the instant's inputs
+are sent again (the same messages: the estimator's state does not change by a repeat). After
+``reply_timeout_s`` without an answer, or if the node exits, :class:`LiveLoopError` says so,
+with the end of the node's output.
+
+Nothing here sets ``ROS_DOMAIN_ID`` or ``ROS_AUTOMATIC_DISCOVERY_RANGE``: both processes take
+them from the environment.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import TYPE_CHECKING, Any
+
+from tract_estimator.prototype.controllers import EstimatorState, WheelQuad
+from tract_estimator.prototype.errors import LiveLoopError
+from tract_estimator.prototype.node_process import EstimatorNodeProcess
+from tract_estimator.runtime import Status
+
+if TYPE_CHECKING:
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+
+    from tract_estimator.prototype.loop import EstimatorLink
+
+DEFAULT_NAMESPACE = '/tract_prototype'
+STARTUP_TIMEOUT_S = 30.0
+"""Longest wait for the node process to start and match every topic [s]."""
+REPLY_TIMEOUT_S = 5.0
+"""Longest wait for the node's outputs of one instant [s]."""
+RESEND_AFTER_S = 0.2
+"""Wait before an instant's inputs are sent again [s]."""
+FRAME_ID = 'base_link'
+_SPIN_S = 0.001
+
+
+def _stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+class LiveLink:
+    """An :class:`~tract_estimator.prototype.loop.EstimatorLink` to the node through DDS.
+
+    Build it with :func:`live_link`, which also starts the node.
+
+    Attributes:
+        resends: How many times an instant's inputs had to be sent again.
+    """
+
+    def __init__(self, node: Node, executor: SingleThreadedExecutor,
+                 process: EstimatorNodeProcess, *, reply_timeout_s: float = REPLY_TIMEOUT_S,
+                 resend_after_s: float = RESEND_AFTER_S) -> None:
+        """Create the publishers and subscriptions on ``node``."""
+        from rclpy.qos import (
+            DurabilityPolicy,
+            HistoryPolicy,
+            QoSProfile,
+            ReliabilityPolicy,
+            qos_profile_sensor_data,
+        )
+        from rosgraph_msgs.msg import Clock
+        from tract_estimator_msgs.msg import (
+            EngineTorque,
+            GearState,
+            TorqueCap,
+            TractionState,
+            WheelLoads,
+            WheelSpeeds,
+        )
+
+        self._node, self._executor, self._process = node, executor, process
+        self.reply_timeout_s, self.resend_after_s = reply_timeout_s, resend_after_s
+        self.resends = 0
+        self._types = {'clock': Clock, 'engine_torque': EngineTorque, 'gear': GearState,
+                       'wheel_speeds': WheelSpeeds}
+        reliable = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+        self._publishers = {
+            'clock': node.create_publisher(Clock, '/clock', reliable),
+            'engine_torque': node.create_publisher(EngineTorque, 'engine_torque',
+                                                   qos_profile_sensor_data),
+            'gear': node.create_publisher(GearState, 'gear', qos_profile_sensor_data),
+            'wheel_speeds': node.create_publisher(WheelSpeeds, 'wheel_speeds',
+                                                  qos_profile_sensor_data),
+        }
+        self._received: dict[str, dict[int, Any]] = {
+            'wheel_loads': {}, 'traction_state': {}, 'torque_cap': {}}
+        self._subscriptions = [
+            node.create_subscription(message_type, topic, self._receiver(topic), reliable)
+            for topic, message_type in (('wheel_loads', WheelLoads),
+                                        ('traction_state', TractionState),
+                                        ('torque_cap', TorqueCap))]
+
+    def _receiver(self, topic: str) -> Any:
+        store = self._received[topic]
+
+        def receive(message: Any) -> None:
+            store[_stamp_ns(message.header)] = message
+        return receive
+
+    def _check_alive(self, doing: str) -> None:
+        if not self._process.running():
+            raise LiveLoopError(f'the estimator node exited (code {self._process.returncode}) '
+                                f'{doing}; its output:\n{self._process.output()}')
+
+    def wait_for_node(self, timeout_s: float = STARTUP_TIMEOUT_S) -> None:
+        """Wait until the node subscribes every input and ``/clock`` and publishes its outputs.
+
+        Raises:
+            LiveLoopError: The node exited, or did not match within ``timeout_s``.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            self._check_alive('while starting')
+            missing = [name for name, publisher in self._publishers.items()
+                       if publisher.get_subscription_count() < 1]
+            missing += [subscription.topic_name for subscription in self._subscriptions
+                        if subscription.get_publisher_count() < 1]
+            if not missing:
+                return
+            if time.monotonic() > deadline:
+                raise LiveLoopError(
+                    f'the estimator node did not match {", ".join(missing)} within '
+                    f'{timeout_s:g} s (same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE in '
+                    f'both processes?); its output:\n{self._process.output()}')
+            self._executor.spin_once(timeout_sec=0.01)
+
+    def _messages(self, stamp_ns: int, torque_nm: float, gear: int | None,
+                  wheel_speeds_radps: WheelQuad) -> list[tuple[str, Any]]:
+        from builtin_interfaces.msg import Time
+        from std_msgs.msg import Header
+
+        seconds, nanoseconds = divmod(stamp_ns, 1_000_000_000)
+        stamp = Time(sec=seconds, nanosec=nanoseconds)
+        header = Header(stamp=stamp, frame_id=FRAME_ID)
+        types = self._types
+        front_left, front_right, rear_left, rear_right = wheel_speeds_radps
+        messages: list[tuple[str, Any]] = [
+            ('clock', types['clock'](clock=stamp)),
+            ('engine_torque', types['engine_torque'](header=header, torque_nm=torque_nm))]
+        if gear is not None:
+            messages.append(('gear', types['gear'](header=header, gear=gear)))
+        messages.append(('wheel_speeds', types['wheel_speeds'](
+            header=header, front_left=front_left, front_right=front_right,
+            rear_left=rear_left, rear_right=rear_right)))
+        return messages
+
+    def exchange(self, stamp_ns: int, torque_nm: float, gear: int | None,
+                 wheel_speeds_radps: WheelQuad) -> EstimatorState:
+        """Publish one instant's clock and inputs; the node's outputs with that stamp.
+
+        Raises:
+            LiveLoopError: No answer within ``reply_timeout_s``, or the node exited.
+        """
+        messages = self._messages(stamp_ns, torque_nm, gear, wheel_speeds_radps)
+        for name, message in messages:
+            self._publishers[name].publish(message)
+        start = time.monotonic()
+        resend_at = start + self.resend_after_s
+        received = self._received
+        while not all(stamp_ns in store for store in received.values()):
+            now = time.monotonic()
+            if now - start > self.reply_timeout_s:
+                self._check_alive(f'before answering stamp {stamp_ns} ns')
+                raise LiveLoopError(
+                    f'the estimator node sent no outputs for stamp {stamp_ns} ns within '
+                    f'{self.reply_timeout_s:g} s (inputs sent {1 + self.resends} times); its '
+                    f'output:\n{self._process.output()}')
+            if now > resend_at:
+                self._check_alive(f'before answering stamp {stamp_ns} ns')
+                for name, message in messages[1:]:
+                    self._publishers[name].publish(message)
+                self.resends += 1
+                resend_at = now + self.resend_after_s
+            self._executor.spin_once(timeout_sec=_SPIN_S)
+        loads, state, cap = (received[name].pop(stamp_ns) for name in
+                             ('wheel_loads', 'traction_state', 'torque_cap'))
+        for store in received.values():  # late repeats of earlier instants
+            for old in [key for key in store if key < stamp_ns]:
+                del store[old]
+        return EstimatorState(
+            status=Status(int(state.status)), torque_cap_nm=float(cap.max_torque_nm),
+            cap_active=bool(cap.active), drive_force_n=float(state.drive_force_n),
+            traction_limit_n=float(state.traction_limit_n), margin=float(state.margin),
+            speed_mps=float(state.speed_mps), accel_mps2=float(state.accel_mps2),
+            friction_coefficient=float(state.friction_coefficient),
+            slip_ratio=_quad(state.slip_ratio),
+            wheel_loads_n=(float(loads.front_left), float(loads.front_right),
+                           float(loads.rear_left), float(loads.rear_right)))
+
+
+def _quad(values: Any) -> WheelQuad:
+    front_left, front_right, rear_left, rear_right = (float(value) for value in values)
+    return (front_left, front_right, rear_left, rear_right)
+
+
+class ShadowedLink:
+    """A link whose answers are compared, instant by instant, with another estimator's.
+
+    The loop obeys ``primary`` (the node); ``shadow`` (the in-process Estimator) is fed the
+    same inputs, and every instant whose outputs differ in any bit is counted.
+
+    Attributes:
+        compared: Instants compared.
+        mismatches: Instants whose outputs differed.
+        first_mismatch_ns: Stamp of the first that differed, None if none did.
+    """
+
+    def __init__(self, primary: EstimatorLink, shadow: EstimatorLink) -> None:
+        """Wrap the two links."""
+        self.primary, self.shadow = primary, shadow
+        self.compared = 0
+        self.mismatches = 0
+        self.first_mismatch_ns: int | None = None
+
+    def exchange(self, stamp_ns: int, torque_nm: float, gear: int | None,
+                 wheel_speeds_radps: WheelQuad) -> EstimatorState:
+        """The primary's answer, after comparing it with the shadow's."""
+        answer = self.primary.exchange(stamp_ns, torque_nm, gear, wheel_speeds_radps)
+        expected = self.shadow.exchange(stamp_ns, torque_nm, gear, wheel_speeds_radps)
+        self.compared += 1
+        if answer != expected:
+            self.mismatches += 1
+            if self.first_mismatch_ns is None:
+                self.first_mismatch_ns = stamp_ns
+        return answer
+
+
+@contextmanager
+def live_link(params_file: str | os.PathLike[str], *, namespace: str = DEFAULT_NAMESPACE,
+              startup_timeout_s: float = STARTUP_TIMEOUT_S,
+              reply_timeout_s: float = REPLY_TIMEOUT_S) -> Iterator[LiveLink]:
+    """Start the node on ``params_file`` and yield a link to it, matched and ready.
+
+    The node and this side's rclpy context are shut down on leaving the block.
+
+    Raises:
+        LiveLoopError: The node did not start or match in time.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
+    context = Context()
+    with EstimatorNodeProcess(params_file, namespace=namespace) as process:
+        rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            node = rclpy.create_node('tract_prototype_sim', namespace=namespace,
+                                     context=context)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            try:
+                link = LiveLink(node, executor, process, reply_timeout_s=reply_timeout_s)
+                link.wait_for_node(startup_timeout_s)
+                yield link
+            finally:
+                executor.shutdown()
+                node.destroy_node()
+        finally:
+            context.try_shutdown()
+            context.destroy()
