@@ -71,12 +71,16 @@ def estimator_settings_from_flat(flat: Mapping[str, object], *,
                                  source: str | None = None) -> EstimatorSettings:
     """The node's ``estimator.*`` parameters from a parameter file, for the in-process loop.
 
+    Checked as the node checks them: an unknown ``estimator.*`` key is an error too.
+
     Raises:
         ParameterFileError: A value is not a number or out of range (ParameterError when
             ``source`` is None).
     """
     values: dict[str, float] = {}
-    problems: list[str] = []
+    known = {f'estimator.{item.name}' for item in fields(EstimatorSettings)}
+    problems = [f'{name}: unknown parameter' for name in sorted(flat)
+                if name.startswith('estimator.') and name not in known]
     for item in fields(EstimatorSettings):
         name = f'estimator.{item.name}'
         if name not in flat:

@@ -38,6 +38,8 @@ if TYPE_CHECKING:
 
 IDEAL_STEP_S = 0.001
 """Integration step of the ideal launch [s]."""
+IDEAL_LIMIT_S = 600.0
+"""Longest ideal launch integrated before giving up [s]."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,7 +151,7 @@ def ideal_launch(scenario: PrototypeScenario, params: TractionParams) -> IdealLa
 
     Raises:
         ValueError: The driver never asks for torque, or the limit cannot reach the target
-            speed within ten times the scenario's duration.
+            speed (road load as large as the limit, or not within :data:`IDEAL_LIMIT_S`).
     """
     model = VehicleModel.from_params(params)
     sim = scenario.scenario
@@ -169,12 +171,11 @@ def ideal_launch(scenario: PrototypeScenario, params: TractionParams) -> IdealLa
 
     dt, target = IDEAL_STEP_S, scenario.target_speed_mps
     speed = distance = elapsed = 0.0
-    limit_s = 10.0 * sim.duration_s
     while speed < target:
-        if elapsed > limit_s:
-            raise ValueError(f'scenario {scenario.name}: the traction limit does not reach '
-                             f'{target:.2f} m/s within {limit_s:g} s')
         k1v, k1x = accel(speed, distance), speed
+        if k1v <= 0.0 or elapsed > IDEAL_LIMIT_S:
+            raise ValueError(f'scenario {scenario.name}: the traction limit does not reach '
+                             f'{target:.2f} m/s (stuck at {speed:.2f} m/s after {elapsed:g} s)')
         k2v = accel(speed + 0.5 * dt * k1v, distance + 0.5 * dt * k1x)
         k2x = speed + 0.5 * dt * k1v
         k3v = accel(speed + 0.5 * dt * k2v, distance + 0.5 * dt * k2x)
