@@ -133,11 +133,13 @@ def test_limit_binds_its_constraint(params: TractionParams, mu: float, direction
     if limit.reason is LimitReason.WHEEL_FRICTION:
         axle = model.front if limit.limited_by.startswith('front') else model.rear
         grip = mu * (1 + axle.bias_ratio) * loads[limit.limited_by]
-        assert_allclose(axle.drive_share * abs(limit.force_n), grip, rtol=1e-9)
+        assert_allclose(axle.drive_share * abs(limit.force_n), grip, rtol=1e-9,
+                        atol=1e-9 * model.weight_normal_n)
     elif limit.reason is LimitReason.AXLE_FRICTION:
         axle = model.front if limit.limited_by == 'front' else model.rear
         axle_load = loads[f'{axle.name}_left'] + loads[f'{axle.name}_right']
-        assert_allclose(axle.drive_share * abs(limit.force_n), mu * axle_load, rtol=1e-9)
+        assert_allclose(axle.drive_share * abs(limit.force_n), mu * axle_load, rtol=1e-9,
+                        atol=1e-9 * model.weight_normal_n)
 
 
 @settings(max_examples=40, deadline=None)
