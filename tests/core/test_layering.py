@@ -21,6 +21,7 @@ BLOCKER = textwrap.dedent('''
 
     sys.meta_path.insert(0, Block())
     import tract_estimator.core, tract_estimator.io.params_file, tract_estimator.runtime
+    import tract_estimator.io.estimator_settings
     import tract_estimator.cli.limits
     loaded = sorted(name for name in sys.modules if name.split('.')[0] == 'rclpy')
     print('rclpy modules:', loaded)

@@ -1,21 +1,23 @@
 """The node's ROS parameters: declaration with descriptors, reading, and validation.
 
 The physics parameters come from :data:`tract_estimator.io.parameter_schema.PHYSICS_PARAMETERS`
-(the same table the YAML loader uses); the node adds ``estimator.*``, mirroring
-:class:`tract_estimator.runtime.EstimatorSettings`, and ``diagnostics.*``.
+(the same table the YAML loader uses) and ``estimator.*`` from
+:data:`tract_estimator.io.estimator_settings.ESTIMATOR_PARAMETERS` (the table ``tract replay``
+reads); the node adds ``diagnostics.*``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
 from tract_estimator.core.errors import ParameterError
+from tract_estimator.io.estimator_settings import ESTIMATOR_PARAMETERS, settings_from_flat
 from tract_estimator.io.parameter_schema import (
     PHYSICS_GROUPS,
     PHYSICS_PARAMETERS,
@@ -30,27 +32,6 @@ if TYPE_CHECKING:
     from rclpy.parameter import Parameter
 
     from tract_estimator.core.params import TractionParams
-
-_DEFAULT_SETTINGS = EstimatorSettings()
-
-_ESTIMATOR_DESCRIPTIONS = {
-    'engine_torque_timeout_s': 'Largest age of the engine torque before outputs are STALE [s]',
-    'gear_timeout_s': 'Largest age of the gear before outputs are STALE [s]',
-    'wheel_speeds_timeout_s': 'Largest age of the last accepted wheel speeds, used while the '
-                              'latest ones are rejected [s]',
-    'fallback_torque_cap_nm': 'Torque cap published while STALE [N m]; 0 asks for no torque',
-    'max_abs_torque_nm': 'Largest plausible engine torque magnitude; larger is rejected [N m]',
-    'max_abs_wheel_speed_radps': 'Largest plausible wheel speed magnitude; larger is rejected '
-                                 '[rad/s]',
-    'slip_speed_floor_mps': 'Lowest vehicle speed used as the slip-ratio denominator [m/s]',
-}
-
-ESTIMATOR_PARAMETERS: tuple[ParameterSpec, ...] = tuple(
-    ParameterSpec(f'estimator.{item.name}', ParameterKind.DOUBLE,
-                  float(getattr(_DEFAULT_SETTINGS, item.name)),
-                  _ESTIMATOR_DESCRIPTIONS[item.name], required=False)
-    for item in fields(EstimatorSettings))
-"""One DOUBLE parameter per :class:`EstimatorSettings` field, defaults from the dataclass."""
 
 DIAGNOSTICS_PERIOD = ParameterSpec(
     'diagnostics.period_s', ParameterKind.DOUBLE, 1.0,
@@ -171,18 +152,16 @@ def configuration_from_flat(flat: Mapping[str, object]) -> NodeConfiguration:
                                   require_all=False)
     except ParameterError as err:
         problems.extend(err.problems)
-    settings_values: dict[str, float] = {}
-    for spec in ESTIMATOR_PARAMETERS:
-        value = flat.get(spec.name, spec.default)
-        settings_values[spec.name.split('.', 1)[1]] = (
-            float(value) if isinstance(value, float | int) else math.nan)
-    settings = EstimatorSettings(**settings_values)
-    problems.extend(settings.problems())
+    settings: EstimatorSettings | None = None
+    try:
+        settings = settings_from_flat(flat)
+    except ParameterError as err:
+        problems.extend(err.problems)
     period = flat.get(DIAGNOSTICS_PERIOD.name, DIAGNOSTICS_PERIOD.default)
     if not (isinstance(period, float) and math.isfinite(period) and period > 0.0):
         problems.append(f'{DIAGNOSTICS_PERIOD.name} = {period!r}: must be a number > 0')
     hardware_id = flat.get(DIAGNOSTICS_HARDWARE_ID.name, '')
-    if problems or params is None or not isinstance(period, float):
+    if problems or params is None or settings is None or not isinstance(period, float):
         raise ConfigurationError(problems)
     return NodeConfiguration(params=params, settings=settings, diagnostics_period_s=period,
                              hardware_id=str(hardware_id))
