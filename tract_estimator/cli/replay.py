@@ -1,4 +1,8 @@
-"""``tract replay``: run the estimator over a recorded bag, offline, and write a bag of results."""
+"""``tract replay``: run the estimator over a recorded bag and write a bag of results.
+
+Offline (the default) the estimator runs in this process; with ``--live`` the bag is played
+over DDS through the real node process, in lock-step (see ``docs/replay.md``).
+"""
 
 from __future__ import annotations
 
@@ -12,8 +16,9 @@ from typing import Any
 
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.io.errors import BagError, ParameterFileError
+from tract_estimator.io.estimator_settings import load_settings
 from tract_estimator.io.params_file import load_params
-from tract_estimator.replay.analysis import ReplayLog
+from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
 from tract_estimator.replay.offline import ReplaySettings, replay_offline
 
 EXIT_OK = 0
@@ -24,13 +29,20 @@ EXIT_INTERRUPTED = 130
 def register(subparsers: Any) -> None:
     """Add the ``replay`` subcommand."""
     parser = subparsers.add_parser(
-        'replay', help='run the estimator over a recorded bag (offline)',
+        'replay', help='run the estimator over a recorded bag (offline, or --live)',
         description='Replay BAG (an MCAP file or a rosbag2 directory holding engine_torque, '
                     'gear and wheel_speeds) through the same estimator as the node, in log-time '
                     'order and as fast as possible, and write OUT: every input message copied '
                     'through plus wheel_loads, traction_state and torque_cap, one set per '
                     'wheel_speeds message. Prints a summary; with truth topics (bags made by '
-                    '`tract sim`) also the load error against the truth.')
+                    '`tract sim`) also the load error against the truth. The estimator.* '
+                    'parameters of FILE apply as they do to the node. With --live the real '
+                    'node runs as a separate process (use_sim_time, the bag namespace) and the '
+                    'bag is played to it over DDS with /clock, one wheel_speeds message at a '
+                    'time, waiting for its answer; ROS_DOMAIN_ID and '
+                    'ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the environment (set '
+                    'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST to keep the traffic on this '
+                    'machine).')
     parser.add_argument('bag', type=Path, metavar='BAG', help='input .mcap file or bag directory')
     parser.add_argument('--params', type=Path, required=True, metavar='FILE',
                         help='ROS parameter file of the vehicle (the one the node is given)')
@@ -44,6 +56,13 @@ def register(subparsers: Any) -> None:
                         help='also draw speed, forces, margin, loads and torque into PNG')
     parser.add_argument('--json', action='store_true',
                         help='print the summary as one JSON object instead of text')
+    parser.add_argument('--live', action='store_true',
+                        help='run the real node process and play the bag to it over DDS')
+    parser.add_argument('--diagnostics', action='store_true',
+                        help='with --live: also record the node\'s /diagnostics')
+    parser.add_argument('--timeout', type=float, default=10.0, metavar='S',
+                        help='with --live: longest wait for the node\'s answer to one '
+                             'wheel_speeds message (default 10 s)')
     parser.set_defaults(handler=run)
 
 
@@ -51,8 +70,12 @@ def run(arguments: argparse.Namespace) -> int:
     """Run the replay; 0 on success, 2 on a bad bag or parameter file, 130 when interrupted."""
     try:
         params = load_params(arguments.params)
+        estimator_settings = load_settings(arguments.params)
     except ParameterFileError as err:
         print(f'tract replay: {err}', file=sys.stderr)
+        return EXIT_ERROR
+    if not arguments.live and arguments.diagnostics:
+        print('tract replay: --diagnostics needs --live', file=sys.stderr)
         return EXIT_ERROR
     stop_requested = False
 
@@ -62,12 +85,36 @@ def run(arguments: argparse.Namespace) -> int:
 
     log = ReplayLog()
     progress = ProgressBar('replay')
+    live_text = ''
+    live_dict: dict[str, Any] | None = None
+    node_exit_code: int | None = 0
     previous = signal.signal(signal.SIGINT, request_stop)
     try:
-        summary = replay_offline(
-            arguments.bag, params, arguments.out,
-            settings=ReplaySettings(namespace=arguments.namespace), log=log, progress=progress,
-            should_stop=lambda: stop_requested)
+        if arguments.live:
+            # rclpy loads only here: an offline replay needs no ROS.
+            from tract_estimator.replay.live import LiveReplayError, LiveSettings, replay_live
+            from tract_estimator.ros.process import NodeProcessError
+
+            try:
+                result = replay_live(
+                    arguments.bag, arguments.params, arguments.out,
+                    settings=LiveSettings(namespace=arguments.namespace,
+                                          response_timeout_s=arguments.timeout,
+                                          record_diagnostics=arguments.diagnostics),
+                    log=log, progress=progress, should_stop=lambda: stop_requested)
+            except (NodeProcessError, LiveReplayError) as err:
+                progress.close()
+                print(f'tract replay: {err}', file=sys.stderr)
+                return EXIT_ERROR
+            summary: ReplaySummary = result.summary
+            live_text, live_dict = result.live_text(), result.live_dict()
+            node_exit_code = result.node_exit_code
+        else:
+            summary = replay_offline(
+                arguments.bag, params, arguments.out,
+                settings=ReplaySettings(estimator=estimator_settings,
+                                        namespace=arguments.namespace),
+                log=log, progress=progress, should_stop=lambda: stop_requested)
     except BagError as err:
         progress.close()
         print(f'tract replay: {err}', file=sys.stderr)
@@ -82,11 +129,20 @@ def run(arguments: argparse.Namespace) -> int:
 
         plot_replay(log, arguments.plot, title=str(arguments.bag))
     if arguments.json:
-        print(json.dumps(summary.as_dict(), indent=2))
+        document = summary.as_dict()
+        if live_dict is not None:
+            document['live'] = live_dict
+        print(json.dumps(document, indent=2))
     else:
         print(summary.format_text())
+        if live_text:
+            print(live_text)
     if summary.interrupted:
         print(f'tract replay: interrupted; {arguments.out} holds what was replayed so far',
               file=sys.stderr)
         return EXIT_INTERRUPTED
+    if node_exit_code != 0:
+        print(f'tract replay: the node exited with code {node_exit_code} when stopped',
+              file=sys.stderr)
+        return EXIT_ERROR
     return EXIT_OK

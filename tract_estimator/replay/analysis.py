@@ -194,6 +194,27 @@ class ReplayLog:
                                                output.gear, output.torque_cap_nm,
                                                int(output.cap_active)))
 
+    def add_output_messages(self, log_time_ns: int, wheel_loads: Any, traction_state: Any,
+                            torque_cap: Any, *, engine_torque_nm: float, gear: int) -> None:
+        """Record one set of decoded output messages (a live node's), as :meth:`add_output`.
+
+        The messages carry neither the torque nor the gear the estimate used: the caller gives
+        the latest ones it sent.
+        """
+        stamp = header_stamp_ns(traction_state)
+        self.tables['wheel_loads'].rows.append((log_time_ns, header_stamp_ns(wheel_loads),
+                                                *wheel_values(wheel_loads)))
+        self.tables['traction_state'].rows.append((
+            log_time_ns, stamp, float(traction_state.drive_force_n),
+            float(traction_state.traction_limit_n), float(traction_state.margin),
+            float(traction_state.speed_mps), float(traction_state.accel_mps2),
+            float(traction_state.friction_coefficient),
+            *(float(slip) for slip in traction_state.slip_ratio), int(traction_state.status)))
+        self.tables['torque_cap'].rows.append((log_time_ns, header_stamp_ns(torque_cap),
+                                               engine_torque_nm, gear,
+                                               float(torque_cap.max_torque_nm),
+                                               int(torque_cap.active)))
+
     def add_truth(self, relative: str, log_time_ns: int, message: Any) -> None:
         """Record a decoded truth message (``truth/wheel_loads`` or ``truth/traction_state``)."""
         stamp = header_stamp_ns(message) or log_time_ns

@@ -1,0 +1,440 @@
+"""Live replay: a recorded bag played over DDS through the real node process, in lock-step.
+
+The node runs as its own process (:class:`tract_estimator.ros.process.NodeProcess`) with the
+parameter file, ``use_sim_time`` and the bag's namespace. A player node in this process
+publishes each input message's recorded CDR bytes, each preceded by ``/clock`` at the message's
+log time (as ``ros2 bag play --clock`` does), and after every ``wheel_speeds`` message waits
+until the node's three outputs stamped like it have arrived before it plays on. So nothing
+depends on wall-clock pacing: the run is as fast as the node answers, and no input is sent
+before the previous answer is in, which keeps the best-effort inputs from being lost.
+
+``OUT.mcap`` has the layout of an offline replay: every input-bag message copied through, plus
+the node's ``wheel_loads``, ``traction_state`` and ``torque_cap`` exactly as received (their
+CDR bytes), each written with the log time of the wheel-speed message it answers. That is also
+the sim time at receipt: the clock does not move on until the answer is in.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from tract_estimator_msgs.msg import (
+    EngineTorque,
+    GearState,
+    TorqueCap,
+    TractionState,
+    WheelLoads,
+    WheelSpeeds,
+)
+
+from tract_estimator.io.bags import BagReader, BagWriter, OfferedQos
+from tract_estimator.io.errors import BagError
+from tract_estimator.io.topics import OUTPUT_TOPICS, topic_name
+from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
+from tract_estimator.replay.conversions import InputMessage, header_stamp_ns, to_input
+from tract_estimator.replay.topics import find_topics
+from tract_estimator.ros.process import NodeProcess
+from tract_estimator.runtime import GearSample, InputName, TorqueSample
+
+DIAGNOSTICS_TOPIC = '/diagnostics'
+DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
+PROGRESS_EVERY = 2000
+"""Messages between progress callbacks."""
+
+_NS_PER_S = 1_000_000_000
+_INPUT_TYPES: dict[InputName, type[Any]] = {
+    InputName.ENGINE_TORQUE: EngineTorque,
+    InputName.GEAR: GearState,
+    InputName.WHEEL_SPEEDS: WheelSpeeds,
+}
+_OUTPUT_TYPES: dict[str, type[Any]] = {
+    'wheel_loads': WheelLoads,
+    'traction_state': TractionState,
+    'torque_cap': TorqueCap,
+}
+_CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+"""What rclpy's TimeSource subscribes ``/clock`` with."""
+_OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class LiveReplayError(RuntimeError):
+    """The live replay could not go on: the node stopped answering, or exited."""
+
+
+@dataclass(frozen=True, slots=True)
+class LiveSettings:
+    """How a live replay runs the node and paces the bag.
+
+    Attributes:
+        namespace: Namespace of the inputs to replay; None to accept the only one in the bag.
+        response_timeout_s: Longest wait for the node's answer to one wheel-speed message,
+            resends included [s].
+        resend_after_s: Wait after which a step (its clock, inputs and wheel speeds) is sent
+            again, in case a best-effort sample was lost [s].
+        startup_timeout_s: Longest wait for the node to start and match every topic [s].
+        settle_s: Time given to discovery after the topics matched on this side, before the
+            first message [s]: matching is seen on each side separately, and a sample sent
+            before the node's side has matched would be dropped.
+        record_diagnostics: Also record the node's ``/diagnostics``, at the sim time of receipt.
+        executor: The node's ``--executor``.
+        ros_args: More ``--ros-args`` for the node (remaps, ``-p`` overrides).
+    """
+
+    namespace: str | None = None
+    response_timeout_s: float = 10.0
+    resend_after_s: float = 1.0
+    startup_timeout_s: float = 30.0
+    settle_s: float = 0.3
+    record_diagnostics: bool = False
+    executor: str = 'single'
+    ros_args: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class LiveReplaySummary:
+    """What a live replay did, beside the summary an offline replay gives.
+
+    Attributes:
+        summary: Inputs, outputs, margins and load errors, as offline.
+        resent_steps: Steps sent again because no answer came within ``resend_after_s``.
+        diagnostics: ``/diagnostics`` messages recorded.
+        node_exit_code: The node's exit code after it was stopped with SIGINT (0 is clean).
+        elapsed_s: Wall time from starting the node to its exit [s].
+    """
+
+    summary: ReplaySummary
+    resent_steps: int
+    diagnostics: int
+    node_exit_code: int | None
+    elapsed_s: float
+
+    def live_text(self) -> str:
+        """One line about the live run, to print after the summary."""
+        return (f'live       node exit code {self.node_exit_code}; {self.resent_steps} steps '
+                f'resent; {self.diagnostics} diagnostics recorded; {self.elapsed_s:.1f} s')
+
+    def format_text(self) -> str:
+        """The offline summary's lines plus :meth:`live_text`."""
+        return f'{self.summary.format_text()}\n{self.live_text()}'
+
+    def live_dict(self) -> dict[str, Any]:
+        """The live run's own numbers as plain JSON-compatible data."""
+        return {'node_exit_code': self.node_exit_code, 'resent_steps': self.resent_steps,
+                'diagnostics': self.diagnostics, 'elapsed_s': self.elapsed_s}
+
+
+def _time_msg(nanoseconds: int) -> Time:
+    sec, nanosec = divmod(nanoseconds, _NS_PER_S)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+@dataclass(slots=True)
+class _Received:
+    """Outputs of one topic that arrived and are not yet written: stamp -> CDR bytes."""
+
+    by_stamp: dict[int, bytes] = field(default_factory=dict)
+
+
+class _Player:
+    """The player node: publishes clock and inputs, collects the node's outputs."""
+
+    def __init__(self, context: Context, namespace: str, *, record_diagnostics: bool) -> None:
+        self.node = Node('tract_replay_player', context=context,
+                         start_parameter_services=False, enable_rosout=False)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.clock_pub = self.node.create_publisher(Clock, '/clock', _CLOCK_QOS)
+        self.input_pubs = {
+            name: self.node.create_publisher(message_type, topic_name(namespace, name.value),
+                                             qos_profile_sensor_data)
+            for name, message_type in _INPUT_TYPES.items()}
+        self.received = {relative: _Received() for relative in OUTPUT_TOPICS}
+        self.answered: set[int] = set()
+        self.subscriptions = [
+            self.node.create_subscription(
+                _OUTPUT_TYPES[relative], topic_name(namespace, relative),
+                self._collector(relative), _OUTPUT_QOS, raw=True)
+            for relative in OUTPUT_TOPICS]
+        self.diagnostics: list[bytes] = []
+        if record_diagnostics:
+            self.subscriptions.append(self.node.create_subscription(
+                DiagnosticArray, DIAGNOSTICS_TOPIC, self.diagnostics.append,
+                QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE), raw=True))
+
+    def _collector(self, relative: str) -> Callable[[bytes], None]:
+        received = self.received[relative].by_stamp
+        message_type = _OUTPUT_TYPES[relative]
+
+        def collect(data: bytes) -> None:
+            stamp = header_stamp_ns(deserialize_message(data, message_type))
+            if stamp not in self.answered:  # a late duplicate of a resent step is dropped
+                received.setdefault(stamp, data)
+        return collect
+
+    def connected(self) -> bool:
+        """Whether every publisher and subscription has matched the node's, on this side."""
+        return (self.clock_pub.get_subscription_count() > 0
+                and all(pub.get_subscription_count() > 0 for pub in self.input_pubs.values())
+                and all(sub.get_publisher_count() > 0 for sub in self.subscriptions))
+
+    def spin(self, timeout_s: float) -> None:
+        """Run the callbacks that are ready, waiting at most ``timeout_s``."""
+        self.executor.spin_once(timeout_sec=timeout_s)
+
+    def publish(self, name: InputName, log_time_ns: int, data: bytes) -> None:
+        """``/clock`` at the message's log time, then the message's recorded bytes."""
+        self.clock_pub.publish(Clock(clock=_time_msg(log_time_ns)))
+        self.input_pubs[name].publish(data)
+
+    def take_answer(self, stamp_ns: int | None) -> dict[str, bytes] | None:
+        """The three outputs stamped ``stamp_ns`` (the first complete set when None)."""
+        stamps = [set(self.received[relative].by_stamp) for relative in OUTPUT_TOPICS]
+        complete = set.intersection(*stamps)
+        if stamp_ns is None:
+            if not complete:
+                return None
+            stamp_ns = min(complete)
+        elif stamp_ns not in complete:
+            return None
+        self.answered.add(stamp_ns)
+        return {relative: self.received[relative].by_stamp.pop(stamp_ns)
+                for relative in OUTPUT_TOPICS}
+
+    def close(self) -> None:
+        """Destroy the node and the executor."""
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        self.executor.shutdown()
+
+
+def _domain_id(env: Mapping[str, str] | None) -> int | None:
+    value = (env if env is not None else os.environ).get('ROS_DOMAIN_ID', '')
+    return int(value) if value.strip().isdigit() else None
+
+
+def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike[str],
+                out_path: str | os.PathLike[str], *,
+                settings: LiveSettings | None = None,
+                env: Mapping[str, str] | None = None,
+                log: ReplayLog | None = None,
+                progress: Callable[[float], None] | None = None,
+                should_stop: Callable[[], bool] | None = None) -> LiveReplaySummary:
+    """Play ``bag_path`` through the node process and record its outputs into ``out_path``.
+
+    Args:
+        bag_path: An MCAP file or rosbag2 directory with the three inputs.
+        params_file: The node's ROS parameter file (``--params-file``).
+        out_path: The MCAP file to write; its parent directories are created.
+        settings: Namespace, timeouts, diagnostics and the node's options.
+        env: Environment of the node process (``os.environ`` when None). Nothing is forced:
+            ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are the caller's choice.
+            The player in this process uses the same ``ROS_DOMAIN_ID``; its discovery range
+            is this process's environment.
+        log: Filled with every input, output and truth sample (for CSV and plots) if given.
+            The ``torque_cap`` table's torque and gear are the latest ones sent to the node.
+        progress: Called with the fraction of messages done, now and then.
+        should_stop: Polled before each message and while waiting; when it returns True the
+            replay stops, the output is finished and the summary says ``interrupted``.
+
+    Returns:
+        The summary of the run, with the node's exit code.
+
+    Raises:
+        BagError: The bag is unreadable or lacks the inputs (before anything starts).
+        NodeProcessError: The node exited at start-up (its output says why: a bad parameter
+            file, ...), or did not match the topics in time.
+        LiveReplayError: The node stopped answering or exited during the replay; ``out_path``
+            is then a valid MCAP of everything before.
+    """
+    settings = settings or LiveSettings()
+    bag, out = Path(bag_path), Path(out_path)
+    if out.exists() and bag.exists() and out.resolve() == bag.resolve():
+        raise BagError(f'{out}: the output would overwrite the input bag')
+    log = log if log is not None else ReplayLog()
+    stop = should_stop or (lambda: False)
+    started = time.monotonic()
+    with BagReader(bag) as reader:
+        topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
+        inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
+        truth = {topic: relative for relative, topic in topics.truth.items()}
+        outputs = {relative: topic_name(topics.namespace, relative) for relative in OUTPUT_TOPICS}
+        node_namespace = topic_name(topics.namespace, 'x')[:-2] or '/'
+        process = NodeProcess(
+            params_file, env=env, executor=settings.executor,
+            ros_args=('-p', 'use_sim_time:=true', '-r', f'__ns:={node_namespace}',
+                      *settings.ros_args))
+        context = Context()
+        rclpy.init(context=context, domain_id=_domain_id(env),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        player: _Player | None = None
+        try:
+            player = _Player(context, topics.namespace,
+                             record_diagnostics=settings.record_diagnostics)
+            with process:
+                process.wait_until(player.connected, spin=player.spin,
+                                   timeout_s=settings.startup_timeout_s,
+                                   what='connected to the player')
+                settle_end = time.monotonic() + settings.settle_s
+                while time.monotonic() < settle_end:
+                    player.spin(0.01)
+                run = _LockStep(reader, player, process, settings, log, stop)
+                out.parent.mkdir(parents=True, exist_ok=True)
+                with BagWriter(out) as writer:
+                    run.play(writer, inputs, truth, outputs, progress)
+            node_exit_code = process.returncode
+        finally:
+            process.close()
+            if player is not None:
+                player.close()
+            context.try_shutdown()
+            context.destroy()
+    summary = log.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
+                          interrupted=run.interrupted)
+    return LiveReplaySummary(summary=summary, resent_steps=run.resent_steps,
+                             diagnostics=run.diagnostics, node_exit_code=node_exit_code,
+                             elapsed_s=time.monotonic() - started)
+
+
+class _LockStep:
+    """The replay loop: copy, publish, wait for each answer, write."""
+
+    def __init__(self, reader: BagReader, player: _Player, process: NodeProcess,
+                 settings: LiveSettings, log: ReplayLog, stop: Callable[[], bool]) -> None:
+        self.reader, self.player, self.process = reader, player, process
+        self.settings, self.log, self.stop = settings, log, stop
+        self.interrupted = False
+        self.resent_steps = 0
+        self.diagnostics = 0
+        self.sim_time_ns = 0
+        self.torque_nm = 0.0
+        self.gear = 0
+
+    def play(self, writer: BagWriter, inputs: dict[str, InputName], truth: dict[str, str],
+             outputs: dict[str, str], progress: Callable[[float], None] | None) -> None:
+        """Replay every message of the bag into ``writer``."""
+        reader, log = self.reader, self.log
+        replaced = set(outputs.values())
+        copied = {channel.key: writer.add_channel(channel) for channel in reader.channels
+                  if channel.topic not in replaced}
+        output_ids = {relative: writer.add_topic(topic, OUTPUT_TOPICS[relative],
+                                                 qos=OfferedQos.RELIABLE)
+                      for relative, topic in outputs.items()}
+        diagnostics_id = (writer.add_topic(DIAGNOSTICS_TOPIC, DIAGNOSTICS_TYPE,
+                                           qos=OfferedQos.RELIABLE)
+                          if self.settings.record_diagnostics else None)
+        total = reader.message_count or 0
+        step: list[tuple[InputName, int, bytes]] = []
+        for index, message in enumerate(reader.messages()):
+            if self.stop():
+                self.interrupted = True
+                break
+            if progress is not None and total and index % PROGRESS_EVERY == 0:
+                progress(index / total)
+            channel = message.channel
+            if channel.topic in replaced:
+                continue
+            channel_id = copied.get(channel.key)
+            if channel_id is None:
+                channel_id = copied[channel.key] = writer.add_channel(channel)
+            writer.write(channel_id, message.log_time_ns, message.data,
+                         publish_time_ns=message.publish_time_ns)
+            log.copied_messages += 1
+            name = inputs.get(channel.topic)
+            if name is not None:
+                raw = reader.decode(message)
+                decoded = to_input(name, raw, message.log_time_ns, topic=channel.topic)
+                log.add_input(decoded)
+                self._remember(decoded)
+                step.append((name, message.log_time_ns, message.data))
+                self.sim_time_ns = message.log_time_ns
+                self.player.publish(name, message.log_time_ns, message.data)
+                if name is InputName.WHEEL_SPEEDS:
+                    answer = self._wait_for_answer(step, decoded, header_stamp_ns(raw))
+                    step = []
+                    if answer is None:
+                        self.interrupted = True
+                        break
+                    for relative, data in answer.items():
+                        writer.write(output_ids[relative], message.log_time_ns, data)
+                    log.add_output_messages(
+                        message.log_time_ns,
+                        *(deserialize_message(answer[relative], _OUTPUT_TYPES[relative])
+                          for relative in OUTPUT_TOPICS),
+                        engine_torque_nm=self.torque_nm, gear=self.gear)
+            elif channel.topic in truth:
+                try:
+                    log.add_truth(truth[channel.topic], message.log_time_ns,
+                                  reader.decode(message))
+                except (AttributeError, TypeError, ValueError) as err:
+                    raise BagError(f'{reader.path}: truth topic {channel.topic} does not have '
+                                   f'the fields of its type: {err}') from err
+            self._write_diagnostics(writer, diagnostics_id)
+        self._write_diagnostics(writer, diagnostics_id)
+        if progress is not None and not self.interrupted:
+            progress(1.0)
+
+    def _remember(self, message: InputMessage) -> None:
+        sample = message.sample
+        if isinstance(sample, TorqueSample):
+            self.torque_nm = sample.torque_nm
+        elif isinstance(sample, GearSample):
+            self.gear = sample.gear
+
+    def _write_diagnostics(self, writer: BagWriter, channel_id: int | None) -> None:
+        received = self.player.diagnostics
+        if channel_id is None or not received:
+            return
+        for data in received:
+            writer.write(channel_id, self.sim_time_ns, data)
+        self.diagnostics += len(received)
+        received.clear()
+
+    def _wait_for_answer(self, step: list[tuple[InputName, int, bytes]],
+                         wheel_speeds: InputMessage, stamp_ns: int) -> dict[str, bytes] | None:
+        """The node's outputs for the step's wheel speeds; None when asked to stop.
+
+        A wheel-speed message with a zero header stamp is answered with the node's clock
+        instead (the sim time just published): then the first complete set is taken.
+        """
+        expected = stamp_ns or None
+        settings, player = self.settings, self.player
+        now = time.monotonic()
+        give_up, resend = now + settings.response_timeout_s, now + settings.resend_after_s
+        sends = 1
+        while True:
+            answer = player.take_answer(expected)
+            if answer is not None:
+                return answer
+            if self.stop():
+                return None
+            if self.process.poll() is not None:
+                raise LiveReplayError(str(self.process.exit_error(
+                    f'during the replay (at log time {wheel_speeds.log_time_ns} ns)')))
+            now = time.monotonic()
+            if now > give_up:
+                raise LiveReplayError(
+                    f'the node did not answer the wheel_speeds message at log time '
+                    f'{wheel_speeds.log_time_ns} ns (stamp {wheel_speeds.sample.stamp_ns} ns) '
+                    f'within {settings.response_timeout_s:g} s, sent {sends} times')
+            if now > resend:
+                for name, log_time_ns, data in step:
+                    player.publish(name, log_time_ns, data)
+                sends += 1
+                self.resent_steps += 1
+                resend = now + settings.resend_after_s
+            player.spin(0.01)
