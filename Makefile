@@ -39,10 +39,20 @@ AMENT_PACKAGES := $(VENV)/share/ament_index/resource_index/packages
 
 .PHONY: help setup demo test lint typecheck pytest clean distclean
 
+# `make bags` and `make bags-expected` regenerate the scenario bags with this venv's tract.
+TRACT := $(VENV)/bin/tract
+include mk/bags.mk
+bags bags-expected: setup
+
+# The demonstration: a scenario with wheelspin replayed through the live node process.
+DEMO_BAG := bags/rwd_wet_open.mcap
+DEMO_PARAMS := bags/gillespie_rwd_wet.yaml
+
 help:
 	@echo 'make setup      create .venv, build tract_estimator_msgs into it, install this package'
-	@echo 'make demo       publish each of the six messages through rclpy and print them'
+	@echo 'make demo       replay $(DEMO_BAG) through the live node: out/demo.mcap, out/demo.png'
 	@echo 'make test       setup, then ruff, mypy and pytest'
+	@echo 'make bags       regenerate the scenario bags in bags/ (byte-identical)'
 	@echo 'make clean      remove build/ and out/'
 	@echo 'make distclean  remove build/, out/ and .venv/'
 
@@ -95,7 +105,12 @@ $(PACKAGE_STAMP): $(PACKAGE_SOURCES) Makefile $(REQUIREMENTS_STAMP)
 	touch $@
 
 demo: setup
-	$(VENV_PYTHON) tools/demo_messages.py
+	@mkdir -p out
+	@echo 'Replaying $(DEMO_BAG) through the tract_estimator node process over DDS' \
+		'(ROS_DOMAIN_ID $(ROS_DOMAIN_ID), discovery $(ROS_AUTOMATIC_DISCOVERY_RANGE)):'
+	$(TRACT) replay $(DEMO_BAG) --params $(DEMO_PARAMS) --live --diagnostics \
+		--out out/demo.mcap --plot out/demo.png
+	@echo 'Wrote out/demo.mcap (inputs, truth and the node outputs) and out/demo.png.'
 
 lint: setup
 	$(VENV)/bin/ruff check .
