@@ -86,7 +86,7 @@ def _assert_agree(live_path: Path, offline_path: Path) -> None:
 
 def _live(bag: Path, params: Path, out: Path, env: dict[str, str]) -> LiveReplaySummary:
     result = replay_live(bag, params, out, env=env)
-    assert result.node_exit_code == 0
+    assert result.node_exit_code == 0, result.node_output
     return result
 
 

@@ -88,7 +88,9 @@ def run(arguments: argparse.Namespace) -> int:
     live_text = ''
     live_dict: dict[str, Any] | None = None
     node_exit_code: int | None = 0
+    # SIGTERM too, so that `kill` or `timeout` also finish OUT and stop a --live node.
     previous = signal.signal(signal.SIGINT, request_stop)
+    previous_term = signal.signal(signal.SIGTERM, request_stop)
     try:
         if arguments.live:
             # rclpy loads only here: an offline replay needs no ROS.
@@ -121,6 +123,7 @@ def run(arguments: argparse.Namespace) -> int:
         return EXIT_ERROR
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.signal(signal.SIGTERM, previous_term)
     progress.close()
     if arguments.csv is not None:
         log.write_csv(arguments.csv)

@@ -115,6 +115,7 @@ class LiveReplaySummary:
         diagnostics: ``/diagnostics`` messages recorded.
         node_exit_code: The node's exit code after it was stopped with SIGINT (0 is clean).
         elapsed_s: Wall time from starting the node to its exit [s].
+        node_output: What the node wrote to standard output and error.
     """
 
     summary: ReplaySummary
@@ -122,6 +123,7 @@ class LiveReplaySummary:
     diagnostics: int
     node_exit_code: int | None
     elapsed_s: float
+    node_output: str = ''
 
     def live_text(self) -> str:
         """One line about the live run, to print after the summary."""
@@ -286,7 +288,8 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
             player = _Player(context, topics.namespace,
                              record_diagnostics=settings.record_diagnostics)
             with process:
-                process.wait_until(player.connected, spin=player.spin,
+                # A stop request ends the wait too; the loop below then stops at once.
+                process.wait_until(lambda: player.connected() or stop(), spin=player.spin,
                                    timeout_s=settings.startup_timeout_s,
                                    what='connected to the player')
                 settle_end = time.monotonic() + settings.settle_s
@@ -297,6 +300,7 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
                 with BagWriter(out) as writer:
                     run.play(writer, inputs, truth, outputs, progress)
             node_exit_code = process.returncode
+            node_output = process.output()
         finally:
             process.close()
             if player is not None:
@@ -307,7 +311,7 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
                           interrupted=run.interrupted)
     return LiveReplaySummary(summary=summary, resent_steps=run.resent_steps,
                              diagnostics=run.diagnostics, node_exit_code=node_exit_code,
-                             elapsed_s=time.monotonic() - started)
+                             elapsed_s=time.monotonic() - started, node_output=node_output)
 
 
 class _LockStep:

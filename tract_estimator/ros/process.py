@@ -4,8 +4,9 @@
 ``--ros-args`` and the caller's environment (nothing ROS-specific is forced: the caller chooses
 ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE``). The node's standard output and error
 go to a temporary file, so that a node which exits early is reported with its own messages.
-The process gets a session of its own: a Ctrl-C at the terminal reaches only the caller, which
-then stops the node with SIGINT, as ``ros2 launch`` does.
+The process stays in the caller's process group, so a Ctrl-C at the terminal (or a signal to the
+group) reaches the node too, and a node is not left behind when the caller is killed; the caller
+stops it with SIGINT when done, and kills it if it does not exit in time.
 """
 
 from __future__ import annotations
@@ -87,7 +88,7 @@ class NodeProcess:
         try:
             self._process = subprocess.Popen(
                 self.command, env=self.env, stdin=subprocess.DEVNULL, stdout=self._log,
-                stderr=subprocess.STDOUT, start_new_session=True)
+                stderr=subprocess.STDOUT)
         except OSError as err:
             self._log.close()
             self._log = None
