@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -50,3 +53,18 @@ def test_bad_parameters_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert 'road.friction_coefficient = 0.0: must be in (0, 2]' in capsys.readouterr().err
     assert main(['limits', '--params', str(tmp_path / 'none.yaml')]) == 2
     assert 'none.yaml' in capsys.readouterr().err
+
+
+def test_closed_pipe_is_not_an_error() -> None:
+    """Output into a pipe whose reader has gone (`tract limits | head`) exits 0, no traceback."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        result = subprocess.run(
+            [sys.executable, '-m', 'tract_estimator.cli.main', 'limits', '--params',
+             str(CONFIG_DIR / 'gillespie_rwd.yaml')],
+            stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=60, check=False)
+    finally:
+        os.close(write_end)
+    assert 'Traceback' not in result.stderr, result.stderr
+    assert result.returncode == 0

@@ -7,6 +7,7 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
+from tract_estimator.cli.exit_codes import ExitCode
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.loads import WHEEL_NAMES
 from tract_estimator.core.model import VehicleModel
@@ -92,10 +93,10 @@ def run(arguments: argparse.Namespace) -> int:
             params = params.with_friction(arguments.mu)
     except ParameterError as err:
         print(f'tract limits: {err}', file=sys.stderr)
-        return 2
+        return ExitCode.BAD_INPUT
     result = steady_state_limits(VehicleModel.from_params(params))
     if arguments.json:
         print(json.dumps(limits_document(params, result), indent=2))
     else:
         print(limits_table(params, result))
-    return 0
+    return ExitCode.OK

@@ -8,8 +8,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
+
+from tract_estimator.cli.exit_codes import ExitCode
 
 SUBCOMMAND_MODULES = (
     'tract_estimator.cli.limits',
@@ -44,7 +47,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     parsed = parser.parse_args(arguments)
     handler = parsed.handler
-    return int(handler(parsed))
+    try:
+        return int(handler(parsed))
+    except BrokenPipeError:
+        # The reader of our output went away (`tract limits | head`): not an error of ours.
+        # Point stdout at /dev/null so the interpreter's final flush does not fail again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return int(ExitCode.OK)
 
 
 if __name__ == '__main__':

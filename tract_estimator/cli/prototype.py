@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tract_estimator.cli.exit_codes import ExitCode
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.io.errors import BagError
@@ -24,11 +25,6 @@ from tract_estimator.prototype.session import (
     prototype_run,
     with_duration,
 )
-
-EXIT_OK = 0
-EXIT_FAILED = 1
-EXIT_ERROR = 2
-EXIT_INTERRUPTED = 130
 
 ALL = 'all'
 DEFAULT_OUT_DIR = Path('out/prototype')
@@ -99,24 +95,24 @@ def run(arguments: argparse.Namespace) -> int:
     if arguments.list:
         for candidate in PROTOTYPE_SCENARIOS:
             print(f'{candidate.name:<20} {candidate.description}')
-        return EXIT_OK
+        return ExitCode.OK
     if arguments.scenario is None:
         print('tract prototype: name a scenario with --scenario (see --list)', file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     if arguments.duration is not None and not arguments.duration > 0.0:
         print(f'tract prototype: --duration {arguments.duration:g}: must be > 0 s',
               file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     try:
         scenario = with_duration(prototype_scenario(arguments.scenario), arguments.duration)
         configuration = load_configuration(arguments.params or scenario.scenario.params)
         controllers = _controllers(arguments.controller, arguments.controller_path)
     except KeyError as err:
         print(f'tract prototype: {err.args[0]}', file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     except (ParameterError, ControllerLoadError, PrototypeError) as err:
         print(f'tract prototype: {err}', file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     outcomes: list[PrototypeRun] = []
     for label, factory in controllers:
         progress = ProgressBar(f'{scenario.name} {label}' + (' (live)' if arguments.live
@@ -128,15 +124,15 @@ def run(arguments: argparse.Namespace) -> int:
         except KeyboardInterrupt:
             progress.close()
             print('tract prototype: interrupted', file=sys.stderr)
-            return EXIT_INTERRUPTED
+            return ExitCode.INTERRUPTED
         except ControllerLoadError as err:
             progress.close()
             print(f'tract prototype: {err}', file=sys.stderr)
-            return EXIT_ERROR
+            return ExitCode.BAD_INPUT
         except (PrototypeError, BagError) as err:
             progress.close()
             print(f'tract prototype: {label}: {err}', file=sys.stderr)
-            return EXIT_FAILED
+            return ExitCode.FAILED
         progress.close()
     try:
         ideal = ideal_launch(scenario, configuration.params)
@@ -154,4 +150,4 @@ def run(arguments: argparse.Namespace) -> int:
             report = _report(outcome)
             if report:
                 print(report)
-    return EXIT_OK
+    return ExitCode.OK

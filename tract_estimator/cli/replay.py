@@ -14,16 +14,13 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from tract_estimator.cli.exit_codes import ExitCode
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.io.errors import BagError, ParameterFileError
 from tract_estimator.io.estimator_settings import load_settings
 from tract_estimator.io.params_file import load_params
 from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
 from tract_estimator.replay.offline import ReplaySettings, replay_offline
-
-EXIT_OK = 0
-EXIT_ERROR = 2
-EXIT_INTERRUPTED = 130
 
 
 def register(subparsers: Any) -> None:
@@ -73,17 +70,18 @@ def run(arguments: argparse.Namespace) -> int:
         estimator_settings = load_settings(arguments.params)
     except ParameterFileError as err:
         print(f'tract replay: {err}', file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     if not arguments.live and arguments.diagnostics:
         print('tract replay: --diagnostics needs --live', file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     stop_requested = False
 
     def request_stop(signum: int, frame: FrameType | None) -> None:
         nonlocal stop_requested
         stop_requested = True
 
-    log = ReplayLog()
+    # Keep every row only for the CSV and the plot; the summary alone takes constant memory.
+    log = ReplayLog() if arguments.csv is not None or arguments.plot is not None else None
     progress = ProgressBar('replay')
     live_text = ''
     live_dict: dict[str, Any] | None = None
@@ -107,7 +105,7 @@ def run(arguments: argparse.Namespace) -> int:
             except (NodeProcessError, LiveReplayError) as err:
                 progress.close()
                 print(f'tract replay: {err}', file=sys.stderr)
-                return EXIT_ERROR
+                return ExitCode.BAD_INPUT
             summary: ReplaySummary = result.summary
             live_text, live_dict = result.live_text(), result.live_dict()
             node_exit_code = result.node_exit_code
@@ -120,14 +118,14 @@ def run(arguments: argparse.Namespace) -> int:
     except BagError as err:
         progress.close()
         print(f'tract replay: {err}', file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     finally:
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, previous_term)
     progress.close()
-    if arguments.csv is not None:
+    if log is not None and arguments.csv is not None:
         log.write_csv(arguments.csv)
-    if arguments.plot is not None:
+    if log is not None and arguments.plot is not None:
         from tract_estimator.replay.plot import plot_replay  # matplotlib loads slowly: only here
 
         plot_replay(log, arguments.plot, title=str(arguments.bag))
@@ -143,9 +141,9 @@ def run(arguments: argparse.Namespace) -> int:
     if summary.interrupted:
         print(f'tract replay: interrupted; {arguments.out} holds what was replayed so far',
               file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return ExitCode.INTERRUPTED
     if node_exit_code != 0:
         print(f'tract replay: the node exited with code {node_exit_code} when stopped',
               file=sys.stderr)
-        return EXIT_ERROR
-    return EXIT_OK
+        return ExitCode.BAD_INPUT
+    return ExitCode.OK

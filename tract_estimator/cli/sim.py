@@ -8,6 +8,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from tract_estimator.cli.exit_codes import ExitCode
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.io.errors import BagError, ParameterFileError
 from tract_estimator.io.params_file import load_params
@@ -15,9 +16,6 @@ from tract_estimator.replay.golden import expectation, write_expectation
 from tract_estimator.replay.offline import replay_offline
 from tract_estimator.sim.record import record_scenario
 from tract_estimator.sim.scenarios import SCENARIOS, Scenario, scenario
-
-EXIT_OK = 0
-EXIT_ERROR = 2
 
 
 def register(subparsers: Any) -> None:
@@ -55,15 +53,15 @@ def run(arguments: argparse.Namespace) -> int:
     if arguments.list:
         for candidate in SCENARIOS:
             print(f'{candidate.name:<20} {candidate.description}')
-        return EXIT_OK
+        return ExitCode.OK
     try:
         chosen = _selected(arguments)
     except KeyError as err:
         print(f'tract sim: {err.args[0]}', file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     if not chosen:
         print('tract sim: name scenarios, or give --all (see --list)', file=sys.stderr)
-        return EXIT_ERROR
+        return ExitCode.BAD_INPUT
     arguments.out_dir.mkdir(parents=True, exist_ok=True)
     for item in chosen:
         out = arguments.out_dir / f'{item.name}.mcap'
@@ -84,5 +82,5 @@ def run(arguments: argparse.Namespace) -> int:
         except (ParameterFileError, BagError) as err:
             progress.close()
             print(f'tract sim: {err}', file=sys.stderr)
-            return EXIT_ERROR
-    return EXIT_OK
+            return ExitCode.BAD_INPUT
+    return ExitCode.OK
