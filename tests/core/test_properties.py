@@ -61,9 +61,7 @@ def test_open_le_limited_slip_le_locked(params: TractionParams, bias: float,
        speed=st.floats(0.0, 50.0))
 def test_awd_split_reduces_to_two_wheel_drive(params: TractionParams, mu: float,
                                               speed: float) -> None:
-    """AWD with front share 0 is RWD and with front share 1 is FWD."""
-    # AWD counts all four wheels as driven; without wheel inertia the layouts are comparable.
-    params = replace(params, vehicle=replace(params.vehicle, wheel_inertia_kgm2=0.0))
+    """AWD with front share 0 is RWD and with front share 1 is FWD, inertia included."""
     for share, layout in ((0.0, Layout.RWD), (1.0, Layout.FWD)):
         awd = replace(params, drivetrain=replace(params.drivetrain, front_torque_fraction=share))
         two = replace(params, drivetrain=replace(params.drivetrain, layout=layout))
@@ -72,6 +70,11 @@ def test_awd_split_reduces_to_two_wheel_drive(params: TractionParams, mu: float,
                                        speed_mps=speed).force_n,
                         traction_limit(two_model, friction_coefficient=mu,
                                        speed_mps=speed).force_n, rtol=1e-12)
+        assert_allclose(awd_model.translating_mass_kg, two_model.translating_mass_kg,
+                        rtol=1e-12)
+        for gear in range(1, params.drivetrain.gear_count + 1):
+            assert_allclose(awd_model.gear(gear).rotating_mass_kg,
+                            two_model.gear(gear).rotating_mass_kg, rtol=1e-12)
         assert_allclose(awd_model.front.lateral_shift_per_n,
                         two_model.front.lateral_shift_per_n, rtol=1e-12, atol=1e-15)
         assert_allclose(awd_model.rear.lateral_shift_per_n,
@@ -113,12 +116,19 @@ def test_cap_scales_inversely_with_overall_ratio_without_inertia(params: Tractio
 
 
 @EXAMPLES
-@given(params=traction_params(), mu=st.floats(0.05, 2.0), direction=st.sampled_from([-1, 1]))
-def test_limit_binds_its_constraint(params: TractionParams, mu: float, direction: int) -> None:
-    """At the limit no wheel is overloaded or lifted, and the named constraint is exact."""
+@given(params=traction_params(), mu=st.floats(0.05, 2.0), direction=st.sampled_from([-1, 1]),
+       travel=st.sampled_from([-1, 1]), speed=st.floats(0.0, 40.0))
+def test_limit_binds_its_constraint(params: TractionParams, mu: float, direction: int,
+                                    travel: int, speed: float) -> None:
+    """At the limit no wheel is overloaded or lifted, and the named constraint is exact.
+
+    The loads are those published for the same direction of travel (reverse while still
+    rolling forward included), so the limit and the loads always agree.
+    """
     model = VehicleModel.from_params(params)
-    limit = traction_limit(model, friction_coefficient=mu, direction=direction)
-    loads = wheel_loads(model, limit.force_n, direction=direction).as_dict()
+    limit = traction_limit(model, friction_coefficient=mu, direction=direction,
+                           speed_mps=speed, travel=travel)
+    loads = wheel_loads(model, limit.force_n, direction=travel, speed_mps=speed).as_dict()
     assert min(loads.values()) >= -1e-6 * model.weight_normal_n
     for axle in (model.front, model.rear):
         if axle.drive_share == 0.0:

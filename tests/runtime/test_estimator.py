@@ -147,4 +147,5 @@ def test_reconfigure_drops_a_gear_that_no_longer_exists() -> None:
     output = estimator.on_wheel_speeds(WheelSpeedSample(2, ROLLING))
     assert output.status is Status.STALE
     assert output.gear == 0
-    assert any('gear = 5: not in the new configuration' in reason for reason in output.reasons)
+    assert any('gear = 5: must be -1 (reverse), 0 (neutral) or 1..2 (not in the new '
+               'configuration)' in reason for reason in output.reasons)

@@ -15,8 +15,9 @@ import numpy.typing as npt
 from tract_estimator.core.driveline import unknown_gear_message
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.estimate import STANDSTILL_SPEED_MPS
+from tract_estimator.core.limits import check_friction_coefficient
 from tract_estimator.core.model import VehicleModel
-from tract_estimator.core.params import Layout
+from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT, Layout
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS
 
 FloatArray = npt.NDArray[np.float64]
@@ -92,16 +93,36 @@ def evaluate_batch(model: VehicleModel, *, engine_torque_nm: npt.ArrayLike,
         model: The vehicle.
         engine_torque_nm: Torques [N m], shape (n,).
         gear: Gear indices, (n,); OperatingPointError names the first unknown one.
+            Non-integer values are refused, not truncated.
         wheel_speeds_radps: Wheel speeds [rad/s], (n, 4).
-        friction_coefficient: mu per point (n,) or one value; the model's road value if None.
-        slip_speed_floor_mps: Lowest speed used as the slip denominator [m/s].
+        friction_coefficient: mu per point (n,) or one value; the model's road value if None;
+            each in (0, 2].
+        slip_speed_floor_mps: Lowest speed used as the slip denominator [m/s], > 0.
+
+    Raises:
+        OperatingPointError: Shapes that do not match, an unknown or non-integer gear, mu out
+            of range or a non-positive slip floor, naming the first offending value.
     """
     torque = np.asarray(engine_torque_nm, dtype=np.float64)
-    gears = np.asarray(gear, dtype=np.int64)
+    requested_gears = np.asarray(gear)
+    gears = requested_gears.astype(np.int64)
+    if np.any(gears != requested_gears):
+        bad = requested_gears[gears != requested_gears][0]
+        raise OperatingPointError(f'gear = {bad.item()!r}: must be a whole number')
     speeds = np.asarray(wheel_speeds_radps, dtype=np.float64).reshape(-1, 4)
+    if not torque.shape == gears.shape == (speeds.shape[0],):
+        raise OperatingPointError(
+            f'engine_torque_nm {torque.shape}, gear {gears.shape} and wheel_speeds_radps '
+            f'{speeds.shape}: must be (n,), (n,) and (n, 4)')
     mu = np.broadcast_to(np.asarray(
         model.friction_coefficient if friction_coefficient is None else friction_coefficient,
         dtype=np.float64), torque.shape)
+    out_of_range = ~((mu > 0.0) & (mu <= MAX_FRICTION_COEFFICIENT))
+    if np.any(out_of_range):
+        check_friction_coefficient(float(mu[out_of_range][0]))
+    if not slip_speed_floor_mps > 0.0:
+        raise OperatingPointError(
+            f'slip_speed_floor_mps = {slip_speed_floor_mps!r}: must be a number > 0')
     ratio, efficiency, rotating = _gear_tables(model, gears)
     gear_direction = np.sign(ratio)
     radius, mass_t = model.tire_radius_m, model.translating_mass_kg
@@ -110,51 +131,55 @@ def evaluate_batch(model: VehicleModel, *, engine_torque_nm: npt.ArrayLike,
     magnitude = np.abs(speed)
     travel = np.where(magnitude >= STANDSTILL_SPEED_MPS, np.sign(speed),
                       np.where(gear_direction != 0.0, gear_direction, 1.0))
-
-    def road_load(direction: FloatArray) -> FloatArray:
-        resistive = model.rolling_resistance_n + model.drag_n_per_mps2 * magnitude**2
-        return np.asarray(direction * resistive + model.weight_grade_n, dtype=np.float64)
-
-    def pitch_offset(direction: FloatArray) -> FloatArray:
-        drag = direction * model.drag_n_per_mps2 * magnitude**2
-        offset = -model.pitch_slope * road_load(direction) + model.weight_grade_n + drag
-        return np.asarray(offset, dtype=np.float64)
+    resistive = model.rolling_resistance_n + model.drag_n_per_mps2 * magnitude**2
+    # Road load and the longitudinal force at CG height with no drive (see VehicleModel).
+    road_load = travel * resistive + model.weight_grade_n
+    pitch_offset = (-model.pitch_slope * road_load + model.weight_grade_n
+                    + travel * model.drag_n_per_mps2 * magnitude**2)
 
     # Drive force: eq 2-9 with the equation of motion (see cap.drive_force_n).
     share = rotating / mass_t
     ideal = torque * ratio * efficiency / radius
-    force = np.where(ratio == 0.0, 0.0, (ideal + share * road_load(travel)) / (1.0 + share))
+    force = np.where(ratio == 0.0, 0.0, (ideal + share * road_load) / (1.0 + share))
 
-    # Traction limit in the gear's direction (see limits.traction_limit).
-    static_front = (model.weight_normal_n * model.cg_to_rear_axle_m
-                    - model.cg_height_m * pitch_offset(gear_direction)) / model.wheelbase_m
-    slope_front = -model.cg_height_m * model.pitch_slope * gear_direction / model.wheelbase_m
-    best = np.full(torque.shape, np.inf)
-    for axle, static, slope in ((model.front, static_front, slope_front),
-                                (model.rear, model.weight_normal_n - static_front,
-                                 -slope_front)):
-        shift = abs(axle.lateral_shift_per_n)
-        best = np.minimum(best, _bound(0.5 * static, shift - 0.5 * slope))
-        if axle.drive_share <= 0.0:
-            continue
-        best = np.minimum(best, _bound(mu * static, axle.drive_share - mu * slope))
-        if np.isfinite(axle.bias_ratio):
-            grip = mu * (1.0 + axle.bias_ratio)
-            best = np.minimum(best, _bound(grip * 0.5 * static,
-                                           axle.drive_share - grip * (0.5 * slope - shift)))
-    limit = np.where(gear_direction == 0.0, 0.0, gear_direction * best)
+    def limit_in(direction: FloatArray) -> FloatArray:
+        """The signed traction limit in ``direction`` (see limits.traction_limit)."""
+        static_front = (model.weight_normal_n * model.cg_to_rear_axle_m
+                        - model.cg_height_m * pitch_offset) / model.wheelbase_m
+        slope_front = -model.cg_height_m * model.pitch_slope * direction / model.wheelbase_m
+        best = np.full(torque.shape, np.inf)
+        for axle, static, slope in ((model.front, static_front, slope_front),
+                                    (model.rear, model.weight_normal_n - static_front,
+                                     -slope_front)):
+            shift = abs(axle.lateral_shift_per_n)
+            best = np.minimum(best, _bound(0.5 * static, shift - 0.5 * slope))
+            if axle.drive_share <= 0.0:
+                continue
+            best = np.minimum(best, _bound(mu * static, axle.drive_share - mu * slope))
+            if np.isfinite(axle.bias_ratio):
+                grip = mu * (1.0 + axle.bias_ratio)
+                best = np.minimum(best, _bound(grip * 0.5 * static,
+                                               axle.drive_share - grip * (0.5 * slope - shift)))
+        return np.asarray(np.where(direction == 0.0, 0.0, direction * best), dtype=np.float64)
 
-    transmitted = np.where(gear_direction * force > gear_direction * limit, limit, force)
-    accel = (transmitted - road_load(travel)) / mass_t
+    gear_limit = limit_in(gear_direction)
+    # Engine braking pushes the other way: the tires hold it up to the limit in that direction.
+    braking = gear_direction * force < 0.0
+    limit = np.where(braking, limit_in(-gear_direction), gear_limit) if np.any(braking) else (
+        gear_limit)
+    limit_direction = np.where(braking, -gear_direction, gear_direction)
+
+    transmitted = np.where(limit_direction * force > limit_direction * limit, limit, force)
+    accel = (transmitted - road_load) / mass_t
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
-        accel_limit = (limit - road_load(gear_direction)) / mass_t
-        cap = radius * (limit + rotating * accel_limit) / (ratio * efficiency)
+        accel_limit = (gear_limit - road_load) / mass_t
+        cap = radius * (gear_limit + rotating * accel_limit) / (ratio * efficiency)
         margin = 1.0 - force / limit
     cap = np.where(ratio == 0.0, np.inf, cap)
     margin = np.where(limit == 0.0, np.where(force == 0.0, 1.0, -np.inf), margin)
 
     # Loads at the transmitted force (see loads.wheel_loads).
-    pitch = model.pitch_slope * transmitted + pitch_offset(travel)
+    pitch = model.pitch_slope * transmitted + pitch_offset
     front_axle = (model.weight_normal_n * model.cg_to_rear_axle_m
                   - model.cg_height_m * pitch) / model.wheelbase_m
     rear_axle = model.weight_normal_n - front_axle

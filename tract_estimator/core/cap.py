@@ -42,16 +42,19 @@ def accel_mps2(model: VehicleModel, ground_force_n: float, *, direction: int = 1
 
 
 def torque_cap_nm(model: VehicleModel, gear: GearModel, limit: TractionLimit, *,
-                  speed_mps: float = 0.0) -> float:
+                  speed_mps: float = 0.0, travel: int | None = None) -> float:
     """Largest engine torque [N m] that keeps the driven wheels within ``limit`` in ``gear``.
 
     ``T = r (F_xmax + M_r a_x) / (N_tf eta_tf)`` with ``a_x`` the acceleration at the limit
-    (eq 2-9 inverted). ``limit`` must be the limit in the gear's direction. In neutral no
-    torque reaches the wheels, so the cap is ``inf``.
+    (eq 2-9 inverted). ``limit`` must be the limit in the gear's direction; ``travel`` is the
+    direction of motion road load opposes (the gear's when None). In neutral no torque reaches
+    the wheels, so the cap is ``inf``.
     """
     if gear.overall_ratio == 0.0:
         return math.inf
-    accel = accel_mps2(model, limit.force_n, direction=gear.direction, speed_mps=speed_mps)
+    accel = accel_mps2(model, limit.force_n,
+                       direction=gear.direction if travel is None else travel,
+                       speed_mps=speed_mps)
     return engine_torque_for_force_nm(limit.force_n, gear, model.tire_radius_m, accel)
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from tract_estimator.core.errors import OperatingPointError
-from tract_estimator.core.params import DrivetrainParams, Layout, VehicleParams
+from tract_estimator.core.params import DrivetrainParams, VehicleParams
 
 NEUTRAL = 0
 REVERSE = -1
@@ -48,9 +48,14 @@ def unknown_gear_message(gear: int, gear_count: int) -> str:
     return f'gear = {gear}: must be -1 (reverse), 0 (neutral) or 1..{gear_count}'
 
 
-def driven_wheel_count(layout: Layout) -> int:
-    """Number of wheels the engine drives: 2, or 4 for AWD."""
-    return 4 if layout is Layout.AWD else 2
+def driven_wheel_count(drivetrain: DrivetrainParams) -> int:
+    """Number of wheels turning with the driveline: 2 per axle with a share of the drive.
+
+    An AWD car whose centre split sends nothing to one axle drives two wheels, like the
+    two-wheel-drive car it then is.
+    """
+    share = drivetrain.effective_front_torque_fraction
+    return 2 * ((share > 0.0) + (share < 1.0))
 
 
 def rotating_mass_kg(vehicle: VehicleParams, drivetrain: DrivetrainParams,
@@ -61,7 +66,7 @@ def rotating_mass_kg(vehicle: VehicleParams, drivetrain: DrivetrainParams,
     wheels and their axle shafts.
     """
     final = drivetrain.final_drive_ratio
-    wheels = driven_wheel_count(drivetrain.layout) * vehicle.wheel_inertia_kgm2
+    wheels = driven_wheel_count(drivetrain) * vehicle.wheel_inertia_kgm2
     bracket = (drivetrain.engine_inertia_kgm2 * overall_ratio**2
                + drivetrain.driveshaft_inertia_kgm2 * final**2 + wheels)
     return bracket / vehicle.tire_radius_m**2

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from tract_estimator.core.cap import accel_mps2, drive_force_n, torque_cap_nm, traction_margin
+from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.limits import TractionLimit, traction_limit
 from tract_estimator.core.loads import WheelLoads, wheel_loads
 from tract_estimator.core.model import VehicleModel
@@ -29,7 +30,8 @@ class Estimate:
             tires can actually pass, used for load transfer.
         accel_mps2: Longitudinal acceleration used for load transfer [m/s^2]:
             ``(transmitted force - road load) / (M + M_nd)``.
-        limit: The traction limit in the engaged gear's direction.
+        limit: The traction limit in the direction of the drive force: the engaged gear's,
+            or the opposite one while the engine brakes.
         margin: ``1 - drive_force_n / limit.force_n``.
         torque_cap_nm: Largest engine torque within the limit in the engaged gear [N m];
             ``inf`` in neutral.
@@ -63,8 +65,15 @@ def evaluate(model: VehicleModel, *, engine_torque_nm: float, gear: int,
         wheel_speeds_radps: Wheel speeds [rad/s], front_left, front_right, rear_left,
             rear_right.
         friction_coefficient: Peak mu; the model's road value when None.
-        slip_speed_floor_mps: Lowest speed used as the slip denominator [m/s].
+        slip_speed_floor_mps: Lowest speed used as the slip denominator [m/s], > 0.
+
+    Raises:
+        OperatingPointError: An unknown gear, a friction coefficient outside (0, 2], or a
+            slip speed floor that is not positive.
     """
+    if not slip_speed_floor_mps > 0.0:
+        raise OperatingPointError(
+            f'slip_speed_floor_mps = {slip_speed_floor_mps!r}: must be a number > 0')
     gear_state = model.gear(gear)
     radius = model.tire_radius_m
     speed = vehicle_speed_mps(model.params.drivetrain.layout, wheel_speeds_radps, radius)
@@ -75,12 +84,19 @@ def evaluate(model: VehicleModel, *, engine_torque_nm: float, gear: int,
         travel = gear_state.direction or 1
     force = drive_force_n(model, engine_torque_nm, gear_state, direction=travel,
                           speed_mps=magnitude)
-    limit = traction_limit(model, friction_coefficient=friction_coefficient,
-                           direction=gear_state.direction, speed_mps=magnitude)
+    gear_limit = traction_limit(model, friction_coefficient=friction_coefficient,
+                                direction=gear_state.direction, speed_mps=magnitude,
+                                travel=travel)
+    # Engine braking pushes the other way: the tires hold it up to the limit in that direction.
+    limit = gear_limit
+    if gear_state.direction * force < 0.0:
+        limit = traction_limit(model, friction_coefficient=friction_coefficient,
+                               direction=-gear_state.direction, speed_mps=magnitude,
+                               travel=travel)
     transmitted = force
     if limit.direction * force > limit.direction * limit.force_n:
         transmitted = limit.force_n
-    cap = torque_cap_nm(model, gear_state, limit, speed_mps=magnitude)
+    cap = torque_cap_nm(model, gear_state, gear_limit, speed_mps=magnitude, travel=travel)
     return Estimate(
         speed_mps=speed,
         drive_force_n=force,

@@ -20,7 +20,9 @@ import math
 from dataclasses import dataclass
 from enum import StrEnum
 
+from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.model import AxleModel, VehicleModel
+from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT
 
 
 class LimitReason(StrEnum):
@@ -54,10 +56,13 @@ class TractionLimit:
     reason: LimitReason
 
 
-def _axle_loads_affine(model: VehicleModel, direction: int,
+def _axle_loads_affine(model: VehicleModel, direction: int, travel: int,
                        speed_mps: float) -> tuple[float, float, float]:
-    """Front axle load as ``A_f + B_f u`` in the force magnitude u = |F|: (A_f, B_f, A_r)."""
-    pitch_offset = model.pitch_offset_n(direction, speed_mps)
+    """Front axle load as ``A_f + B_f u`` in the force magnitude u = |F|: (A_f, B_f, A_r).
+
+    ``direction`` is the force's, ``travel`` the direction of motion that road load opposes.
+    """
+    pitch_offset = model.pitch_offset_n(travel, speed_mps)
     static_front = (model.weight_normal_n * model.cg_to_rear_axle_m
                     - model.cg_height_m * pitch_offset) / model.wheelbase_m
     slope_front = -model.cg_height_m * model.pitch_slope * direction / model.wheelbase_m
@@ -82,24 +87,38 @@ def _bound(numerator: float, denominator: float) -> float:
     return numerator / denominator
 
 
+def check_friction_coefficient(friction_coefficient: float) -> None:
+    """Raise OperatingPointError unless mu is in (0, MAX_FRICTION_COEFFICIENT]."""
+    if not 0.0 < friction_coefficient <= MAX_FRICTION_COEFFICIENT:  # also refuses NaN
+        raise OperatingPointError(f'friction_coefficient = {friction_coefficient!r}: must be '
+                                  f'in (0, {MAX_FRICTION_COEFFICIENT:g}]')
+
+
 def traction_limit(model: VehicleModel, *, friction_coefficient: float | None = None,
-                   direction: int = 1, speed_mps: float = 0.0) -> TractionLimit:
-    """The traction-limited drive force [N] of the vehicle in ``direction``.
+                   direction: int = 1, speed_mps: float = 0.0,
+                   travel: int | None = None) -> TractionLimit:
+    """The traction-limited force [N] of the vehicle in ``direction``.
 
     Args:
         model: The vehicle.
         friction_coefficient: Peak tire-road mu; the model's road value when None.
-        direction: +1 to drive forward, -1 in reverse, 0 for neutral (limit 0).
+            OperatingPointError outside (0, 2].
+        direction: Direction of the force: +1 forward (drive in a forward gear, engine braking
+            in reverse), -1 backward, 0 for neutral (limit 0).
         speed_mps: Speed magnitude, for drag (which shifts load through its moment).
+        travel: Direction of motion that rolling resistance and drag oppose; ``direction``
+            when None (a launch).
 
     Returns:
         The limit, with the wheel or axle that sets it.
     """
     mu = model.friction_coefficient if friction_coefficient is None else friction_coefficient
+    check_friction_coefficient(mu)
     if direction == 0:
         return TractionLimit(force_n=0.0, direction=0, friction_coefficient=mu,
                              limited_by='none', reason=LimitReason.AXLE_FRICTION)
-    static_front, slope_front, static_rear = _axle_loads_affine(model, direction, speed_mps)
+    static_front, slope_front, static_rear = _axle_loads_affine(
+        model, direction, direction if travel is None else travel, speed_mps)
     best = math.inf
     # The binding constraint as (axle, reason); its name is formatted once, at the end.
     binding: tuple[AxleModel, LimitReason] | None = None
@@ -120,11 +139,10 @@ def traction_limit(model: VehicleModel, *, friction_coefficient: float | None = 
             biased = _bound(grip * 0.5 * static, share - grip * (0.5 * slope - shift))
             if biased < best:
                 best, binding = biased, (axle, LimitReason.WHEEL_FRICTION)
-    if binding is None:
-        limited_by, reason = 'none', LimitReason.WHEEL_LIFT
-    elif binding[1] is LimitReason.AXLE_FRICTION:
-        limited_by, reason = binding[0].name, binding[1]
-    else:
-        limited_by, reason = _light_wheel(binding[0], direction), binding[1]
+    # The unloading axle's lift bound is always finite, so some constraint binds.
+    assert binding is not None
+    axle, reason = binding
+    limited_by = axle.name if reason is LimitReason.AXLE_FRICTION else _light_wheel(axle,
+                                                                                    direction)
     return TractionLimit(force_n=direction * best, direction=direction,
                          friction_coefficient=mu, limited_by=limited_by, reason=reason)

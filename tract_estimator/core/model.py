@@ -121,7 +121,7 @@ class VehicleModel:
             name='rear', drive_share=rear_share,
             bias_ratio=_bias_ratio(drivetrain.rear_differential, drivetrain.torque_bias_ratio),
             lateral_shift_per_n=(rear_pinion - rear_suspension) / vehicle.track_rear_m)
-        undriven = 4 - driven_wheel_count(drivetrain.layout)
+        undriven = 4 - driven_wheel_count(drivetrain)
         grade = road.grade_rad
         gears = {gear: gear_model(vehicle, drivetrain, gear)
                  for gear in (REVERSE, NEUTRAL, *range(1, drivetrain.gear_count + 1))}

@@ -97,12 +97,11 @@ class VehicleParams:
         for name in ('mass_kg', 'wheelbase_m', 'cg_height_m', 'track_front_m', 'track_rear_m',
                      'tire_radius_m'):
             _check_positive(found, f'{prefix}.{name}', getattr(self, name))
-        if math.isfinite(self.wheelbase_m) and self.wheelbase_m > 0.0:
-            _check_range(found, f'{prefix}.cg_to_front_axle_m', self.cg_to_front_axle_m,
-                         0.0, self.wheelbase_m, low_open=True)
-            if self.cg_to_front_axle_m == self.wheelbase_m:
-                found.append(f'{prefix}.cg_to_front_axle_m = {self.cg_to_front_axle_m!r}: '
-                             f'must be inside the wheelbase, in (0, {self.wheelbase_m:g})')
+        wheelbase = self.wheelbase_m
+        if math.isfinite(wheelbase) and wheelbase > 0.0 and not (
+                0.0 < self.cg_to_front_axle_m < wheelbase):
+            found.append(f'{prefix}.cg_to_front_axle_m = {self.cg_to_front_axle_m!r}: must be '
+                         f'inside the wheelbase, in (0, {wheelbase:g})')
         for name in ('roll_stiffness_front_nm_per_rad', 'roll_stiffness_rear_nm_per_rad',
                      'wheel_inertia_kgm2', 'drag_area_m2'):
             _check_non_negative(found, f'{prefix}.{name}', getattr(self, name))

@@ -206,8 +206,8 @@ class Estimator:
         if gear is not None and gear.gear not in self.model.gears:
             self._latest.gear = None
             self.stats[InputName.GEAR].reject(
-                f'gear = {gear.gear}: not in the new configuration (1..'
-                f'{params.drivetrain.gear_count})')
+                f'{unknown_gear_message(gear.gear, params.drivetrain.gear_count)} '
+                '(not in the new configuration)')
 
     def on_engine_torque(self, sample: TorqueSample) -> bool:
         """Take a torque sample; False when it was rejected."""

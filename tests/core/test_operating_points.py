@@ -1,0 +1,89 @@
+"""Operating points beyond a launch: engine braking, reverse, bad arguments."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from tests.core.vehicles import CONFIG_DIR
+from tract_estimator.core.batch import evaluate_batch
+from tract_estimator.core.errors import OperatingPointError
+from tract_estimator.core.estimate import evaluate
+from tract_estimator.core.limits import traction_limit
+from tract_estimator.core.model import VehicleModel
+from tract_estimator.io.params_file import load_params
+
+PICKUP = VehicleModel.from_params(load_params(CONFIG_DIR / 'modern_pickup.yaml'))
+ROLLING_5MPS = (12.5, 12.5, 12.5, 12.5)
+
+
+def test_engine_braking_is_held_to_the_braking_limit() -> None:
+    """Engine braking on a slippery road is held to the limit in the braking direction.
+
+    Force, margin and loads use that limit; the cap stays the forward one.
+    """
+    point = evaluate(PICKUP, engine_torque_nm=-600.0, gear=1, wheel_speeds_radps=ROLLING_5MPS,
+                     friction_coefficient=0.2)
+    braking = traction_limit(PICKUP, friction_coefficient=0.2, direction=-1, speed_mps=5.0,
+                             travel=1)
+    forward = evaluate(PICKUP, engine_torque_nm=0.0, gear=1, wheel_speeds_radps=ROLLING_5MPS,
+                       friction_coefficient=0.2)
+    assert point.drive_force_n < braking.force_n < 0.0
+    assert point.limit.direction == -1
+    assert_allclose(point.limit.force_n, braking.force_n, rtol=1e-12)
+    assert_allclose(point.transmitted_force_n, braking.force_n, rtol=1e-12)
+    assert point.margin < 0.0
+    assert point.torque_cap_nm == forward.torque_cap_nm
+
+
+def test_light_engine_braking_keeps_a_margin() -> None:
+    """A small negative torque is within the braking limit: margin between 0 and 1."""
+    point = evaluate(PICKUP, engine_torque_nm=-20.0, gear=3, wheel_speeds_radps=ROLLING_5MPS)
+    assert point.drive_force_n < 0.0
+    assert 0.0 < point.margin < 1.0
+    assert point.transmitted_force_n == point.drive_force_n
+
+
+def test_reverse_while_rolling_forward_uses_the_travel_direction() -> None:
+    """Reverse engaged at +20 m/s: the limit is computed with road load opposing forward travel."""
+    speeds = (50.0, 50.0, 50.0, 50.0)
+    point = evaluate(PICKUP, engine_torque_nm=100.0, gear=-1, wheel_speeds_radps=speeds)
+    expected = traction_limit(PICKUP, direction=-1, speed_mps=20.0, travel=1)
+    assert_allclose(point.limit.force_n, expected.force_n, rtol=1e-12)
+    launch = traction_limit(PICKUP, direction=-1, speed_mps=20.0)
+    assert point.limit.force_n != launch.force_n
+
+
+@pytest.mark.parametrize('mu', [math.nan, 0.0, -0.5, 3.0])
+def test_friction_out_of_range_is_refused(mu: float) -> None:
+    """A friction coefficient outside (0, 2] raises, on both paths, naming the value."""
+    with pytest.raises(OperatingPointError, match=r'friction_coefficient = '):
+        evaluate(PICKUP, engine_torque_nm=100.0, gear=1, wheel_speeds_radps=ROLLING_5MPS,
+                 friction_coefficient=mu)
+    with pytest.raises(OperatingPointError, match=r'friction_coefficient = '):
+        evaluate_batch(PICKUP, engine_torque_nm=[100.0, 100.0], gear=[1, 1],
+                       wheel_speeds_radps=[ROLLING_5MPS, ROLLING_5MPS],
+                       friction_coefficient=[0.8, mu])
+
+
+def test_slip_floor_must_be_positive() -> None:
+    """A zero slip floor would divide by zero at standstill: refused on both paths."""
+    with pytest.raises(OperatingPointError, match=r'slip_speed_floor_mps = 0\.0'):
+        evaluate(PICKUP, engine_torque_nm=0.0, gear=1, wheel_speeds_radps=(0.0,) * 4,
+                 slip_speed_floor_mps=0.0)
+    with pytest.raises(OperatingPointError, match=r'slip_speed_floor_mps = 0\.0'):
+        evaluate_batch(PICKUP, engine_torque_nm=[0.0], gear=[1],
+                       wheel_speeds_radps=[(0.0,) * 4], slip_speed_floor_mps=0.0)
+
+
+def test_batch_refuses_fractional_gears_and_mismatched_shapes() -> None:
+    """Gear 1.5 is not truncated to 1, and arrays of different lengths do not broadcast."""
+    with pytest.raises(OperatingPointError, match=r'gear = 1\.5: must be a whole number'):
+        evaluate_batch(PICKUP, engine_torque_nm=[10.0], gear=np.array([1.5]),
+                       wheel_speeds_radps=[ROLLING_5MPS])
+    with pytest.raises(OperatingPointError, match=r'must be \(n,\), \(n,\) and \(n, 4\)'):
+        evaluate_batch(PICKUP, engine_torque_nm=[10.0, 20.0], gear=[1],
+                       wheel_speeds_radps=[ROLLING_5MPS, ROLLING_5MPS])
