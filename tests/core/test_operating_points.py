@@ -87,3 +87,14 @@ def test_batch_refuses_fractional_gears_and_mismatched_shapes() -> None:
     with pytest.raises(OperatingPointError, match=r'must be \(n,\), \(n,\) and \(n, 4\)'):
         evaluate_batch(PICKUP, engine_torque_nm=[10.0, 20.0], gear=[1],
                        wheel_speeds_radps=[ROLLING_5MPS, ROLLING_5MPS])
+
+
+def test_drive_slip_counts_reverse_wheelspin() -> None:
+    """A driven wheel spinning backwards in reverse is drive slip, not negative slip."""
+    from tract_estimator.core.slip import drive_slip, slip_ratios
+
+    ratios = slip_ratios((-10.0, -10.0, -15.0, -10.0), 0.4, -4.0)
+    rear_driven = (False, False, True, True)
+    assert ratios[2] < 0.0
+    assert_allclose(drive_slip(ratios, rear_driven, -1), 0.5)
+    assert_allclose(drive_slip(ratios, rear_driven, 1), 0.0, atol=1e-12)

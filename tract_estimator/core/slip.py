@@ -5,7 +5,12 @@ A wheel that already spins is seen here, not only predicted by the load model.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from tract_estimator.core.params import Layout
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 DEFAULT_SLIP_SPEED_FLOOR_MPS = 0.5
 """Below this speed the slip denominator is held constant, so slip stays finite at launch."""
@@ -34,3 +39,15 @@ def slip_ratios(wheel_speeds_radps: tuple[float, float, float, float], tire_radi
     fl, fr, rl, rr = ((speed * tire_radius_m - speed_mps) / denominator
                       for speed in wheel_speeds_radps)
     return (fl, fr, rl, rr)
+
+
+def drive_slip(slip_ratio: Sequence[float], driven_wheels: Sequence[bool],
+               direction: int) -> float:
+    """The largest slip of a driven wheel in the drive direction: how far the worst one spins.
+
+    ``direction`` is the engaged gear's (+1 forward, -1 reverse; 0 counts as forward): a wheel
+    spinning backwards in reverse has negative slip ratio but positive drive slip.
+    """
+    sense = -1.0 if direction < 0 else 1.0
+    return max(sense * slip for slip, driven in zip(slip_ratio, driven_wheels, strict=True)
+               if driven)

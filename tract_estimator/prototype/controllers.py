@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
+from tract_estimator.core.slip import drive_slip
 from tract_estimator.prototype.errors import ControllerLoadError, ControllerSettingsError
 from tract_estimator.runtime import Status
 
@@ -105,9 +106,8 @@ class ControlInput:
 
     @property
     def driven_slip_ratio(self) -> float:
-        """The largest estimated slip ratio among the driven wheels."""
-        return max(slip for slip, driven in zip(self.state.slip_ratio, self.driven_wheels,
-                                                strict=True) if driven)
+        """The largest estimated slip among the driven wheels, in the drive direction."""
+        return drive_slip(self.state.slip_ratio, self.driven_wheels, self.gear)
 
 
 @runtime_checkable

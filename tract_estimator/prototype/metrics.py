@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 from tract_estimator.core.cap import accel_mps2, torque_cap_nm
 from tract_estimator.core.limits import traction_limit
 from tract_estimator.core.model import VehicleModel
+from tract_estimator.core.slip import drive_slip
 
 if TYPE_CHECKING:
     from tract_estimator.core.params import TractionParams
@@ -90,9 +91,8 @@ class IdealLaunch:
 
 
 def driven_slip(sample: LoopSample, driven_wheels: Sequence[bool]) -> float:
-    """The largest true slip ratio among the driven wheels at one instant."""
-    return max(slip for slip, driven in zip(sample.sim.slip_ratio, driven_wheels, strict=True)
-               if driven)
+    """The largest true slip among the driven wheels at one instant, in the drive direction."""
+    return drive_slip(sample.sim.slip_ratio, driven_wheels, sample.sim.gear)
 
 
 def true_torque_cap_nm(model: VehicleModel, sample: LoopSample) -> float:
