@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from tract_estimator.core.limits import traction_limit
 from tract_estimator.core.loads import wheel_loads
 from tract_estimator.core.model import VehicleModel
+from tract_estimator.core.params import Differential, TractionParams
 from tract_estimator.io.params_file import load_params
 from tract_estimator.sim import (
     SCENARIOS,
@@ -114,3 +118,94 @@ def test_committed_bags_regenerate_byte_for_byte(scenario: Scenario, tmp_path: P
     assert hashlib.sha256(out.read_bytes()).digest() == hashlib.sha256(
         committed.read_bytes()).digest()
     assert committed.stat().st_size < 2_000_000
+
+
+_LSD_MU = 0.6
+"""Road friction of the limited-slip tests."""
+
+
+def _lsd_car(differential: str, bias_ratio: float = 1.0) -> TractionParams:
+    """Gillespie's RWD car on a narrow rear track with a short gear: a big transverse shift.
+
+    Track 1.0 m, N_f 1.5 and one 8.0 gear put much of the pinion torque into the rear wheel
+    loads, so open, limited-slip and locked limits lie far apart; wheel inertia 1 kg m^2.
+    """
+    params = load_params(REPO / 'config' / 'gillespie_rwd.yaml')
+    vehicle = dataclasses.replace(params.vehicle, track_rear_m=1.0, wheel_inertia_kgm2=1.0)
+    drivetrain = dataclasses.replace(
+        params.drivetrain, final_drive_ratio=1.5, gear_ratios=(8.0,), gear_efficiencies=(0.95,),
+        rear_differential=Differential(differential), torque_bias_ratio=bias_ratio)
+    road = dataclasses.replace(params.road, friction_coefficient=_LSD_MU)
+    return dataclasses.replace(params, vehicle=vehicle, drivetrain=drivetrain, road=road)
+
+
+def _drive(params: TractionParams, torque: TorqueProfile, seconds: float,
+           ) -> Iterator[LongitudinalSimulator]:
+    """Step the simulator through ``torque`` in first gear, yielding it after every step."""
+    scenario = Scenario(name='test', description='', params='', duration_s=seconds,
+                        torque=torque, gears=GearSchedule(((0.0, 1),)),
+                        friction=FrictionProfile(((0.0, _LSD_MU),)))
+    simulator = LongitudinalSimulator(params, scenario)
+    for _ in range(round(seconds / simulator.settings.step_s)):
+        simulator.step(torque.torque_nm(simulator.time_s), 1)
+        yield simulator
+
+
+def _peak_ground_force(params: TractionParams) -> float:
+    """Largest ground force on a slow torque ramp through the limit (quasi-steady)."""
+    ramp = TorqueProfile(((0.0, 0.0), (3.0, 300.0)))
+    return max(sim.sample(0.0, 1).drive_force_n for sim in _drive(params, ramp, 3.0))
+
+
+def test_limited_slip_saturates_at_the_core_limit() -> None:
+    """The ground force at saturation lies between open and locked and is the core's limit.
+
+    The peak of a slow ramp exceeds the quasi-static limit slightly: the light wheel is
+    accelerating with the car (and spinning up as it breaks away), and a differential passes
+    that inertia torque to the heavy wheel too, TBR times over; measured +0.5 % (open) to
+    +0.9 % (TBR 1.5). 2 % allows for that and still fails the old errors: a doubled friction
+    torque makes TBR 1.2 act like 1.44 (+10 %), re-locking at once gave the locked limit (+14 %).
+    """
+    model_limit = {}
+    peaks = {}
+    for name, differential, bias in (('open', 'open', 1.0), ('1.2', 'limited_slip', 1.2),
+                                     ('1.5', 'limited_slip', 1.5),
+                                     ('2.0', 'limited_slip', 2.0), ('locked', 'locked', 1.0)):
+        params = _lsd_car(differential, bias)
+        model_limit[name] = traction_limit(VehicleModel.from_params(params)).force_n
+        peaks[name] = _peak_ground_force(params)
+    assert peaks['open'] < peaks['1.2'] < peaks['1.5'] <= peaks['2.0'] <= peaks['locked']
+    for name in ('1.2', '1.5', '2.0'):
+        assert peaks[name] == pytest.approx(model_limit[name], rel=0.02), name
+    # TBR 2.0 already reaches the axle's total friction: the locked limit binds.
+    assert model_limit['2.0'] == pytest.approx(model_limit['locked'])
+
+
+def test_slipping_limited_slip_biases_torque_by_its_ratio() -> None:
+    """While the LSD slips, the slow (heavy) wheel gets TBR times the fast wheel's torque."""
+    bias = 1.5
+    ratios = []
+    for sim in _drive(_lsd_car('limited_slip', bias),
+                      TorqueProfile(((0.0, 0.0), (0.5, 400.0))), 1.0):
+        left, right = sim.omega[2], sim.omega[3]
+        if not sim._axles[1].stuck and abs(left - right) > 1.0:
+            slow, fast = (2, 3) if left < right else (3, 2)
+            ratios.append(sim.wheel_torques_nm[slow] / sim.wheel_torques_nm[fast])
+    assert len(ratios) > 300
+    # The friction torque follows the axle torque one step late: ratios within 0.5 %.
+    assert min(ratios) == pytest.approx(bias, rel=5e-3)
+    assert max(ratios) == pytest.approx(bias, rel=5e-3)
+
+
+def test_limited_slip_wheels_separate_then_relock() -> None:
+    """Past its bias the LSD lets the light wheel spin up; with the torque cut it re-locks."""
+    torque = TorqueProfile(((0.0, 0.0), (0.5, 400.0), (1.0, 400.0), (1.5, 50.0)))
+    history = [(sim.time_s, sim.omega[2], sim.omega[3], sim._axles[1].stuck)
+               for sim in _drive(_lsd_car('limited_slip', 1.5), torque, 4.0)]
+    spinning = [right - left for time_s, left, right, _ in history if 0.6 < time_s < 1.5]
+    assert min(spinning) > 10.0  # the lightly loaded right rear runs ahead
+    relocked = [time_s for time_s, _, _, stuck in history if time_s > 1.5 and stuck]
+    assert relocked
+    after = [(left, right) for time_s, left, right, _ in history if time_s >= relocked[0]]
+    assert all(left == pytest.approx(right, abs=1e-9) for left, right in after)
+    assert all(stuck for time_s, _, _, stuck in history if time_s >= relocked[0])

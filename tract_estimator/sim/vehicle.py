@@ -17,9 +17,12 @@ wheels share the tire radius ``r`` and inertia ``I_w``):
   share per wheel (an open differential gives both wheels the same torque; the centre
   differential of an AWD car splits by ``front_torque_fraction``);
 * a locked differential constrains both wheels of its axle to one speed; a limited-slip one
-  either holds them together while the torque it needs stays within its bias, or lets them
-  slip with the friction torque ``|T_axle| (TBR - 1)/(TBR + 1)`` moved to the slower wheel,
-  so the wheel torques differ at most by the ratio TBR;
+  either holds them together while the internal torque that takes stays within its friction
+  torque ``f = (|T_axle|/2)(TBR - 1)/(TBR + 1)``, or lets them slip with ``T_axle/2 + f`` on
+  the slower wheel and ``T_axle/2 - f`` on the faster one (:func:`lsd_friction_torque`), so
+  the wheel torques differ at most by the ratio TBR. ``T_axle`` is the torque that reaches the
+  differential: the axle's share of ``T_in`` less what spins up the engine and driveline
+  (the previous step's, a 1 ms lag). It re-locks when the wheels' speeds meet again;
 * the engine torque is the driver's request times a rev-limiter factor that falls from 1 to 0
   over the last 300 rpm below 7000 rpm.
 
@@ -146,14 +149,32 @@ def _solve(matrix: list[list[float]], rhs: list[float]) -> list[float]:
     return solution
 
 
+def lsd_friction_torque(axle_torque_nm: float, bias_ratio: float) -> float:
+    """Friction torque [N m] a slipping limited-slip differential moves to its slower wheel.
+
+    Each wheel gets ``T/2 -+ f`` of the axle torque ``T`` that reaches the differential, so the
+    wheel torques stand in the ratio ``TBR`` when ``f = (|T|/2)(TBR - 1)/(TBR + 1)``. An open
+    differential (TBR 1) has none.
+    """
+    return 0.5 * abs(axle_torque_nm) * (bias_ratio - 1.0) / (bias_ratio + 1.0)
+
+
 @dataclass(slots=True)
 class _Axle:
-    """A driven or undriven axle: wheel indices, differential state."""
+    """A driven or undriven axle: wheel indices, differential state.
+
+    ``torque_nm`` is the torque the axle's differential received over the last step (the
+    driveline's share net of the torque that spun up the engine and driveshaft); ``sense`` is
+    +1 when a slipping differential's friction torque acts forward on the left wheel (the
+    slower one), -1 when on the right.
+    """
 
     wheels: tuple[int, int]
     drive_share: float
     bias_ratio: float
     stuck: bool
+    torque_nm: float = 0.0
+    sense: float = 1.0
 
 
 class LongitudinalSimulator:
@@ -194,6 +215,8 @@ class LongitudinalSimulator:
         self.steps_taken = 0
         self._ground_force_n = 0.0
         self._accel_mps2 = 0.0
+        # Torque the driveline put on each wheel over the last step [N m].
+        self.wheel_torques_nm: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         self._noise = random.Random(self.settings.noise.seed) if self.settings.noise else None
 
     def _wheel_frictions(self) -> list[float]:
@@ -277,10 +300,9 @@ class LongitudinalSimulator:
             left, right = axle.wheels
             if axle.stuck or axle.drive_share == 0.0 or math.isinf(axle.bias_ratio):
                 continue
-            friction_torque = (abs(axle.drive_share * input_torque)
-                               * (axle.bias_ratio - 1.0) / (axle.bias_ratio + 1.0))
-            sense = 1.0 if self.omega[left] > self.omega[right] else -1.0
-            lsd[left], lsd[right] = -sense * friction_torque, sense * friction_torque
+            # The last step's axle torque: a 1 ms lag that keeps the system linear.
+            friction_torque = axle.sense * lsd_friction_torque(axle.torque_nm, axle.bias_ratio)
+            lsd[left], lsd[right] = friction_torque, -friction_torque
 
         # State y = (omega_0..3, v); mass matrix, force vector and its (stabilising) Jacobian.
         size = 5
@@ -320,7 +342,12 @@ class LongitudinalSimulator:
             for i in rows:
                 delta[i] = value
 
-        self._update_differentials(delta, mass, force, jacobian, input_torque)
+        self._update_differentials(delta, mass, force, jacobian, input_torque,
+                                   coupled_inertia)
+        # What each wheel's equation says the driveline gave it: I_w domega/dt + r F (implicit).
+        self.wheel_torques_nm = tuple(
+            wheel_inertia * delta[i] / dt + radius * forces[i]
+            - sum(jacobian[i][j] * delta[j] for j in range(size)) for i in range(4))
         for wheel in range(4):
             self.omega[wheel] += delta[wheel]
         self.speed_mps += delta[4]
@@ -335,30 +362,49 @@ class LongitudinalSimulator:
 
     def _update_differentials(self, delta: list[float], mass: list[list[float]],
                               force: list[float], jacobian: list[list[float]],
-                              input_torque: float) -> None:
-        """Switch limited-slip axles between held together and slipping."""
+                              input_torque: float, coupled_inertia: float) -> None:
+        """Switch limited-slip axles between held together and slipping; record axle torques.
+
+        A held axle breaks away when the internal torque needed to keep its wheels together
+        exceeds the friction torque; the friction torque then acts on the wheel that needed
+        it (the one that would otherwise fall behind). A slipping axle re-locks when its
+        wheels' speed difference, non-zero before the step, reaches zero or changes sign, or,
+        on the step after breakaway, when the friction torque pulls the slower wheel ahead.
+        """
         dt = self.settings.step_s
+        weights = self._weights
+        input_accel = sum(weights[i] * delta[i] for i in range(4)) / dt
         for axle in self._axles:
-            if axle.drive_share == 0.0 or axle.bias_ratio == 1.0 or math.isinf(axle.bias_ratio):
+            if axle.drive_share == 0.0:
                 continue
             left, right = axle.wheels
-            friction_torque = (abs(axle.drive_share * input_torque)
-                               * (axle.bias_ratio - 1.0) / (axle.bias_ratio + 1.0))
-            if axle.stuck:
-                # Internal torque the differential had to put on the left wheel to hold it.
-                needed = (sum(mass[left][j] * delta[j] for j in range(5)) / dt
-                          - force[left] - sum(jacobian[left][j] * delta[j] for j in range(5)))
-                if abs(needed) > friction_torque:
-                    axle.stuck = False
-                continue
-            before = self.omega[left] - self.omega[right]
-            after = before + delta[left] - delta[right]
-            if before == 0.0 or after == 0.0 or (before > 0.0) != (after > 0.0):
-                mean = 0.5 * (self.omega[left] + delta[left] + self.omega[right]
-                              + delta[right])
-                delta[left] = mean - self.omega[left]
-                delta[right] = mean - self.omega[right]
-                axle.stuck = True
+            if axle.bias_ratio != 1.0 and not math.isinf(axle.bias_ratio):
+                if axle.stuck:
+                    torque = axle.drive_share * (input_torque - coupled_inertia * input_accel)
+                    # Internal torque the differential had to put on the left wheel to hold it.
+                    needed = (sum(mass[left][j] * delta[j] for j in range(5)) / dt
+                              - force[left] - sum(jacobian[left][j] * delta[j]
+                                                  for j in range(5)))
+                    if abs(needed) > lsd_friction_torque(torque, axle.bias_ratio):
+                        axle.stuck = False
+                        axle.sense = 1.0 if needed > 0.0 else -1.0
+                else:
+                    before = self.omega[left] - self.omega[right]
+                    after = before + delta[left] - delta[right]
+                    if before == 0.0:
+                        relock = after * axle.sense > 0.0
+                    else:
+                        relock = after == 0.0 or (before > 0.0) != (after > 0.0)
+                    if relock:
+                        mean = 0.5 * (self.omega[left] + delta[left] + self.omega[right]
+                                      + delta[right])
+                        delta[left] = mean - self.omega[left]
+                        delta[right] = mean - self.omega[right]
+                        axle.stuck = True
+                    elif after != 0.0:
+                        axle.sense = 1.0 if after < 0.0 else -1.0
+            # Equal wheel weights on an axle: re-locking leaves the input speed's change as is.
+            axle.torque_nm = axle.drive_share * (input_torque - coupled_inertia * input_accel)
 
     def sample(self, engine_torque_nm: float, gear: int) -> SimSample:
         """What the sensors and the truth say now (at :attr:`time_s`).
