@@ -64,6 +64,18 @@ def test_below_the_limit_slip_is_small_and_loads_match_the_core() -> None:
                                              rel=0.02)
 
 
+def test_loads_at_rest_are_static_with_rolling_resistance() -> None:
+    """At rest the body feels no rolling resistance, so neither do the loads (no transfer)."""
+    params = load_params(REPO / 'config' / 'modern_pickup.yaml')
+    assert params.road.rolling_resistance_coefficient > 0.0
+    first = _run('config/modern_pickup.yaml', 0.0, 0.85, seconds=0.05)[-1]
+    assert first.speed_mps == 0.0
+    vehicle = params.vehicle
+    static_front = vehicle.weight_n * vehicle.cg_to_rear_axle_m / vehicle.wheelbase_m
+    # The unfaded core value would put ~61 N more on the front axle of this truck.
+    assert first.loads_n[0] + first.loads_n[1] == pytest.approx(static_front, abs=1e-6)
+
+
 def test_above_the_limit_the_driven_wheels_spin() -> None:
     """Above the limit the driven wheels' slip grows and the ground force saturates."""
     samples = _run('bags/gillespie_rwd_wet_locked.yaml', 300.0, 0.5)

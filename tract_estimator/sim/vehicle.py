@@ -7,9 +7,14 @@ wheels share the tire radius ``r`` and inertia ``I_w``):
   (:mod:`tract_estimator.sim.tire`);
 * normal loads ``F_z,i`` from the core's quasi-static load model,
   :func:`tract_estimator.core.loads.wheel_loads`, at the driven wheels' current ground force (the
-  previous step's: a 1 ms lag), so true loads follow exactly the physics the estimator assumes;
-* body ``M dv/dt = sum F_i - R(v)`` with the core's road load (rolling resistance faded in over
-  the first 0.1 m/s so the car does not roll back at rest);
+  previous step's: a 1 ms lag) and with the body equation's road load. This is by design: the
+  true loads follow exactly the physics the estimator assumes, so the simulated bags test the
+  estimator's drive-force, slip and limit logic against a tire and driveline model, but do
+  *not* check the load-transfer equations (eqs 2-14 .. 2-18b) independently; those are checked
+  against the book's numbers in ``tests/core``;
+* body ``M dv/dt = sum F_i - R(v)`` with the core's road load, rolling resistance faded in over
+  the first 0.1 m/s so the car does not roll back at rest (the loads use the same faded value,
+  so at rest they are the static ones, not the transfer of a deceleration by ``f_r W``);
 * wheels ``I_w domega_i/dt + J w_i sum_j w_j domega_j/dt = w_i T_in - r F_i + T_lsd,i``. The
   engine and driveline turn at ``omega_e = N_tf sum_j w_j omega_j`` (eq 2-8a), so their inertia
   ``J = I_e N_tf^2 + I_d N_f^2`` couples the driven wheels (eq 2-9), and the torque
@@ -34,6 +39,7 @@ same inputs give the same bits on any IEEE machine.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 from collections.abc import Iterator
@@ -234,9 +240,17 @@ class LongitudinalSimulator:
             return frictions[2]
         return min(frictions[0], frictions[2])
 
+    def _load_model(self) -> VehicleModel:
+        """The model with the body equation's rolling resistance (faded in near rest)."""
+        fade = min(1.0, abs(self.speed_mps) / _ROLLING_FADE_MPS)
+        if fade == 1.0 or self.model.rolling_resistance_n == 0.0:
+            return self.model
+        return dataclasses.replace(self.model,
+                                   rolling_resistance_n=self.model.rolling_resistance_n * fade)
+
     def _loads(self) -> tuple[float, float, float, float]:
         direction = 1 if self.speed_mps >= 0.0 else -1
-        return wheel_loads(self.model, self._ground_force_n, direction=direction,
+        return wheel_loads(self._load_model(), self._ground_force_n, direction=direction,
                            speed_mps=abs(self.speed_mps)).as_tuple()
 
     def step(self, requested_torque_nm: float, gear: int) -> float:
@@ -421,8 +435,8 @@ class LongitudinalSimulator:
         frictions = self._wheel_frictions()
         mu = self._driven_friction(frictions)
         direction = self.model.gear(gear).direction
-        limit = traction_limit(self.model, friction_coefficient=mu, direction=direction,
-                               speed_mps=abs(speed))
+        limit = traction_limit(self._load_model(), friction_coefficient=mu,
+                               direction=direction, speed_mps=abs(speed))
         w0, w1, w2, w3 = self.omega
         torque = engine_torque_nm
         noise = self.settings.noise
