@@ -7,9 +7,14 @@ wheels share the tire radius ``r`` and inertia ``I_w``):
   (:mod:`tract_estimator.sim.tire`);
 * normal loads ``F_z,i`` from the core's quasi-static load model,
   :func:`tract_estimator.core.loads.wheel_loads`, at the driven wheels' current ground force (the
-  previous step's: a 1 ms lag), so true loads follow exactly the physics the estimator assumes;
-* body ``M dv/dt = sum F_i - R(v)`` with the core's road load (rolling resistance faded in over
-  the first 0.1 m/s so the car does not roll back at rest);
+  previous step's: a 1 ms lag) and with the body equation's road load. This is by design: the
+  true loads follow exactly the physics the estimator assumes, so the simulated bags test the
+  estimator's drive-force, slip and limit logic against a tire and driveline model, but do
+  *not* check the load-transfer equations (eqs 2-14 .. 2-18b) independently; those are checked
+  against the book's numbers in ``tests/core``;
+* body ``M dv/dt = sum F_i - R(v)`` with the core's road load, rolling resistance faded in over
+  the first 0.1 m/s so the car does not roll back at rest (the loads use the same faded value,
+  so at rest they are the static ones, not the transfer of a deceleration by ``f_r W``);
 * wheels ``I_w domega_i/dt + J w_i sum_j w_j domega_j/dt = w_i T_in - r F_i + T_lsd,i``. The
   engine and driveline turn at ``omega_e = N_tf sum_j w_j omega_j`` (eq 2-8a), so their inertia
   ``J = I_e N_tf^2 + I_d N_f^2`` couples the driven wheels (eq 2-9), and the torque
@@ -17,9 +22,12 @@ wheels share the tire radius ``r`` and inertia ``I_w``):
   share per wheel (an open differential gives both wheels the same torque; the centre
   differential of an AWD car splits by ``front_torque_fraction``);
 * a locked differential constrains both wheels of its axle to one speed; a limited-slip one
-  either holds them together while the torque it needs stays within its bias, or lets them
-  slip with the friction torque ``|T_axle| (TBR - 1)/(TBR + 1)`` moved to the slower wheel,
-  so the wheel torques differ at most by the ratio TBR;
+  either holds them together while the internal torque that takes stays within its friction
+  torque ``f = (|T_axle|/2)(TBR - 1)/(TBR + 1)``, or lets them slip with ``T_axle/2 + f`` on
+  the slower wheel and ``T_axle/2 - f`` on the faster one (:func:`lsd_friction_torque`), so
+  the wheel torques differ at most by the ratio TBR. ``T_axle`` is the torque that reaches the
+  differential: the axle's share of ``T_in`` less what spins up the engine and driveline
+  (the previous step's, a 1 ms lag). It re-locks when the wheels' speeds meet again;
 * the engine torque is the driver's request times a rev-limiter factor that falls from 1 to 0
   over the last 300 rpm below 7000 rpm.
 
@@ -31,6 +39,7 @@ same inputs give the same bits on any IEEE machine.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 from collections.abc import Iterator
@@ -146,14 +155,32 @@ def _solve(matrix: list[list[float]], rhs: list[float]) -> list[float]:
     return solution
 
 
+def lsd_friction_torque(axle_torque_nm: float, bias_ratio: float) -> float:
+    """Friction torque [N m] a slipping limited-slip differential moves to its slower wheel.
+
+    Each wheel gets ``T/2 -+ f`` of the axle torque ``T`` that reaches the differential, so the
+    wheel torques stand in the ratio ``TBR`` when ``f = (|T|/2)(TBR - 1)/(TBR + 1)``. An open
+    differential (TBR 1) has none.
+    """
+    return 0.5 * abs(axle_torque_nm) * (bias_ratio - 1.0) / (bias_ratio + 1.0)
+
+
 @dataclass(slots=True)
 class _Axle:
-    """A driven or undriven axle: wheel indices, differential state."""
+    """A driven or undriven axle: wheel indices, differential state.
+
+    ``torque_nm`` is the torque the axle's differential received over the last step (the
+    driveline's share net of the torque that spun up the engine and driveshaft); ``sense`` is
+    +1 when a slipping differential's friction torque acts forward on the left wheel (the
+    slower one), -1 when on the right.
+    """
 
     wheels: tuple[int, int]
     drive_share: float
     bias_ratio: float
     stuck: bool
+    torque_nm: float = 0.0
+    sense: float = 1.0
 
 
 class LongitudinalSimulator:
@@ -194,6 +221,8 @@ class LongitudinalSimulator:
         self.steps_taken = 0
         self._ground_force_n = 0.0
         self._accel_mps2 = 0.0
+        # Torque the driveline put on each wheel over the last step [N m].
+        self.wheel_torques_nm: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         self._noise = random.Random(self.settings.noise.seed) if self.settings.noise else None
 
     def _wheel_frictions(self) -> list[float]:
@@ -211,9 +240,17 @@ class LongitudinalSimulator:
             return frictions[2]
         return min(frictions[0], frictions[2])
 
+    def _load_model(self) -> VehicleModel:
+        """The model with the body equation's rolling resistance (faded in near rest)."""
+        fade = min(1.0, abs(self.speed_mps) / _ROLLING_FADE_MPS)
+        if fade == 1.0 or self.model.rolling_resistance_n == 0.0:
+            return self.model
+        return dataclasses.replace(self.model,
+                                   rolling_resistance_n=self.model.rolling_resistance_n * fade)
+
     def _loads(self) -> tuple[float, float, float, float]:
         direction = 1 if self.speed_mps >= 0.0 else -1
-        return wheel_loads(self.model, self._ground_force_n, direction=direction,
+        return wheel_loads(self._load_model(), self._ground_force_n, direction=direction,
                            speed_mps=abs(self.speed_mps)).as_tuple()
 
     def step(self, requested_torque_nm: float, gear: int) -> float:
@@ -277,10 +314,9 @@ class LongitudinalSimulator:
             left, right = axle.wheels
             if axle.stuck or axle.drive_share == 0.0 or math.isinf(axle.bias_ratio):
                 continue
-            friction_torque = (abs(axle.drive_share * input_torque)
-                               * (axle.bias_ratio - 1.0) / (axle.bias_ratio + 1.0))
-            sense = 1.0 if self.omega[left] > self.omega[right] else -1.0
-            lsd[left], lsd[right] = -sense * friction_torque, sense * friction_torque
+            # The last step's axle torque: a 1 ms lag that keeps the system linear.
+            friction_torque = axle.sense * lsd_friction_torque(axle.torque_nm, axle.bias_ratio)
+            lsd[left], lsd[right] = friction_torque, -friction_torque
 
         # State y = (omega_0..3, v); mass matrix, force vector and its (stabilising) Jacobian.
         size = 5
@@ -320,7 +356,12 @@ class LongitudinalSimulator:
             for i in rows:
                 delta[i] = value
 
-        self._update_differentials(delta, mass, force, jacobian, input_torque)
+        self._update_differentials(delta, mass, force, jacobian, input_torque,
+                                   coupled_inertia)
+        # What each wheel's equation says the driveline gave it: I_w domega/dt + r F (implicit).
+        self.wheel_torques_nm = tuple(
+            wheel_inertia * delta[i] / dt + radius * forces[i]
+            - sum(jacobian[i][j] * delta[j] for j in range(size)) for i in range(4))
         for wheel in range(4):
             self.omega[wheel] += delta[wheel]
         self.speed_mps += delta[4]
@@ -335,30 +376,49 @@ class LongitudinalSimulator:
 
     def _update_differentials(self, delta: list[float], mass: list[list[float]],
                               force: list[float], jacobian: list[list[float]],
-                              input_torque: float) -> None:
-        """Switch limited-slip axles between held together and slipping."""
+                              input_torque: float, coupled_inertia: float) -> None:
+        """Switch limited-slip axles between held together and slipping; record axle torques.
+
+        A held axle breaks away when the internal torque needed to keep its wheels together
+        exceeds the friction torque; the friction torque then acts on the wheel that needed
+        it (the one that would otherwise fall behind). A slipping axle re-locks when its
+        wheels' speed difference, non-zero before the step, reaches zero or changes sign, or,
+        on the step after breakaway, when the friction torque pulls the slower wheel ahead.
+        """
         dt = self.settings.step_s
+        weights = self._weights
+        input_accel = sum(weights[i] * delta[i] for i in range(4)) / dt
         for axle in self._axles:
-            if axle.drive_share == 0.0 or axle.bias_ratio == 1.0 or math.isinf(axle.bias_ratio):
+            if axle.drive_share == 0.0:
                 continue
             left, right = axle.wheels
-            friction_torque = (abs(axle.drive_share * input_torque)
-                               * (axle.bias_ratio - 1.0) / (axle.bias_ratio + 1.0))
-            if axle.stuck:
-                # Internal torque the differential had to put on the left wheel to hold it.
-                needed = (sum(mass[left][j] * delta[j] for j in range(5)) / dt
-                          - force[left] - sum(jacobian[left][j] * delta[j] for j in range(5)))
-                if abs(needed) > friction_torque:
-                    axle.stuck = False
-                continue
-            before = self.omega[left] - self.omega[right]
-            after = before + delta[left] - delta[right]
-            if before == 0.0 or after == 0.0 or (before > 0.0) != (after > 0.0):
-                mean = 0.5 * (self.omega[left] + delta[left] + self.omega[right]
-                              + delta[right])
-                delta[left] = mean - self.omega[left]
-                delta[right] = mean - self.omega[right]
-                axle.stuck = True
+            if axle.bias_ratio != 1.0 and not math.isinf(axle.bias_ratio):
+                if axle.stuck:
+                    torque = axle.drive_share * (input_torque - coupled_inertia * input_accel)
+                    # Internal torque the differential had to put on the left wheel to hold it.
+                    needed = (sum(mass[left][j] * delta[j] for j in range(5)) / dt
+                              - force[left] - sum(jacobian[left][j] * delta[j]
+                                                  for j in range(5)))
+                    if abs(needed) > lsd_friction_torque(torque, axle.bias_ratio):
+                        axle.stuck = False
+                        axle.sense = 1.0 if needed > 0.0 else -1.0
+                else:
+                    before = self.omega[left] - self.omega[right]
+                    after = before + delta[left] - delta[right]
+                    if before == 0.0:
+                        relock = after * axle.sense > 0.0
+                    else:
+                        relock = after == 0.0 or (before > 0.0) != (after > 0.0)
+                    if relock:
+                        mean = 0.5 * (self.omega[left] + delta[left] + self.omega[right]
+                                      + delta[right])
+                        delta[left] = mean - self.omega[left]
+                        delta[right] = mean - self.omega[right]
+                        axle.stuck = True
+                    elif after != 0.0:
+                        axle.sense = 1.0 if after < 0.0 else -1.0
+            # Equal wheel weights on an axle: re-locking leaves the input speed's change as is.
+            axle.torque_nm = axle.drive_share * (input_torque - coupled_inertia * input_accel)
 
     def sample(self, engine_torque_nm: float, gear: int) -> SimSample:
         """What the sensors and the truth say now (at :attr:`time_s`).
@@ -375,8 +435,8 @@ class LongitudinalSimulator:
         frictions = self._wheel_frictions()
         mu = self._driven_friction(frictions)
         direction = self.model.gear(gear).direction
-        limit = traction_limit(self.model, friction_coefficient=mu, direction=direction,
-                               speed_mps=abs(speed))
+        limit = traction_limit(self._load_model(), friction_coefficient=mu,
+                               direction=direction, speed_mps=abs(speed))
         w0, w1, w2, w3 = self.omega
         torque = engine_torque_nm
         noise = self.settings.noise
