@@ -22,13 +22,11 @@ at its duration. Nothing depends on the wall clock: the same inputs give the sam
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, fields
+from collections.abc import Callable
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Protocol
 
-from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.model import VehicleModel
-from tract_estimator.io.errors import ParameterFileError
 from tract_estimator.prototype.controllers import (
     ControlInput,
     EstimatorState,
@@ -65,37 +63,6 @@ class EstimatorLink(Protocol):
             wheel_speeds_radps: Wheel speeds [rad/s].
         """
         ...
-
-
-def estimator_settings_from_flat(flat: Mapping[str, object], *,
-                                 source: str | None = None) -> EstimatorSettings:
-    """The node's ``estimator.*`` parameters from a parameter file, for the in-process loop.
-
-    Checked as the node checks them: an unknown ``estimator.*`` key is an error too.
-
-    Raises:
-        ParameterFileError: A value is not a number or out of range (ParameterError when
-            ``source`` is None).
-    """
-    values: dict[str, float] = {}
-    known = {f'estimator.{item.name}' for item in fields(EstimatorSettings)}
-    problems = [f'{name}: unknown parameter' for name in sorted(flat)
-                if name.startswith('estimator.') and name not in known]
-    for item in fields(EstimatorSettings):
-        name = f'estimator.{item.name}'
-        if name not in flat:
-            continue
-        value = flat[name]
-        if isinstance(value, float):
-            values[item.name] = value
-        else:
-            problems.append(f'{name} = {value!r}: must be a floating-point number')
-    if not problems:
-        settings = EstimatorSettings(**values)
-        problems = settings.problems()
-    if problems:
-        raise (ParameterFileError if source else ParameterError)(problems, source=source)
-    return settings
 
 
 class InProcessLink:

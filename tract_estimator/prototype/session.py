@@ -9,12 +9,12 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tract_estimator.io.estimator_settings import settings_from_flat
 from tract_estimator.io.params_file import params_from_flat, read_parameter_file
 from tract_estimator.prototype.controllers import ControllerFactory, ControllerSettings
 from tract_estimator.prototype.loop import (
     ClosedLoopRun,
     InProcessLink,
-    estimator_settings_from_flat,
     run_closed_loop,
 )
 from tract_estimator.prototype.metrics import LaunchMetrics, launch_metrics
@@ -56,7 +56,7 @@ def load_configuration(path: str | os.PathLike[str]) -> PrototypeConfiguration:
     flat = read_parameter_file(file_path)
     return PrototypeConfiguration(
         path=file_path, params=params_from_flat(flat, source=str(file_path)),
-        estimator=estimator_settings_from_flat(flat, source=str(file_path)),
+        estimator=settings_from_flat(flat, source=str(file_path)),
         controller=ControllerSettings.from_flat(flat, source=str(file_path)))
 
 
