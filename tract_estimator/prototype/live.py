@@ -8,11 +8,18 @@ does the controller act and the car move on. This lock-step makes a live run det
 the node's Estimator sees the same samples in the same order as the in-process one, so its
 outputs are bitwise the same (they are compared at every instant, see :class:`ShadowedLink`).
 
+DDS does not order samples across topics, so the wheel speeds follow the torque and gear after
+``input_settle_s`` (:data:`~tract_estimator.ros.lockstep.INPUT_SETTLE_S`, 1 ms): that keeps the
+node from taking an instant's wheel speeds before its torque, which would answer with the
+previous torque (see :mod:`tract_estimator.ros.lockstep`, shared with ``tract replay --live``).
+
 Inputs are best effort (sensor-data QoS, as the node subscribes them), so a sample can be lost
 while discovery settles: when no answer has come after ``resend_after_s``, the instant's inputs
 are sent again (the same messages: the estimator's state does not change by a repeat). After
 ``reply_timeout_s`` without an answer, or if the node exits, :class:`LiveLoopError` says so,
 with the end of the node's output.
+
+The node runs in a :class:`~tract_estimator.ros.process.NodeProcess`, as for a live replay.
 
 Nothing here sets ``ROS_DOMAIN_ID`` or ``ROS_AUTOMATIC_DISCOVERY_RANGE``: both processes take
 them from the environment.
@@ -21,14 +28,20 @@ them from the environment.
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
 from tract_estimator.prototype.controllers import EstimatorState, WheelQuad
 from tract_estimator.prototype.errors import LiveLoopError
-from tract_estimator.prototype.node_process import EstimatorNodeProcess
+from tract_estimator.ros.lockstep import (
+    INPUT_SETTLE_S,
+    InputPacer,
+    await_answer,
+    time_msg,
+    unmatched,
+)
+from tract_estimator.ros.process import NodeProcess, NodeProcessError
 from tract_estimator.runtime import Status
 
 if TYPE_CHECKING:
@@ -44,6 +57,8 @@ REPLY_TIMEOUT_S = 5.0
 """Longest wait for the node's outputs of one instant [s]."""
 RESEND_AFTER_S = 0.2
 """Wait before an instant's inputs are sent again [s]."""
+NODE_STOP_TIMEOUT_S = 5.0
+"""How long the node gets to exit after SIGINT before it is killed [s]."""
 FRAME_ID = 'base_link'
 _SPIN_S = 0.001
 
@@ -57,13 +72,22 @@ class LiveLink:
 
     Build it with :func:`live_link`, which also starts the node.
 
+    Args:
+        node: This side's node, which gets the publishers and subscriptions.
+        executor: The executor spinning ``node``.
+        process: The estimator node, started.
+        reply_timeout_s: Longest wait for one instant's outputs [s].
+        resend_after_s: Wait before an instant's inputs are sent again [s].
+        input_settle_s: Least time between an instant's torque/gear and its wheel speeds [s].
+
     Attributes:
         resends: How many times an instant's inputs had to be sent again.
     """
 
-    def __init__(self, node: Node, executor: SingleThreadedExecutor,
-                 process: EstimatorNodeProcess, *, reply_timeout_s: float = REPLY_TIMEOUT_S,
-                 resend_after_s: float = RESEND_AFTER_S) -> None:
+    def __init__(self, node: Node, executor: SingleThreadedExecutor, process: NodeProcess, *,
+                 reply_timeout_s: float = REPLY_TIMEOUT_S,
+                 resend_after_s: float = RESEND_AFTER_S,
+                 input_settle_s: float = INPUT_SETTLE_S) -> None:
         """Create the publishers and subscriptions on ``node``."""
         from rclpy.qos import (
             DurabilityPolicy,
@@ -85,6 +109,7 @@ class LiveLink:
         self._node, self._executor, self._process = node, executor, process
         self.reply_timeout_s, self.resend_after_s = reply_timeout_s, resend_after_s
         self.resends = 0
+        self._pacer = InputPacer(self._spin, input_settle_s)
         self._types = {'clock': Clock, 'engine_torque': EngineTorque, 'gear': GearState,
                        'wheel_speeds': WheelSpeeds}
         reliable = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50,
@@ -113,10 +138,12 @@ class LiveLink:
             store[_stamp_ns(message.header)] = message
         return receive
 
-    def _check_alive(self, doing: str) -> None:
-        if not self._process.running():
-            raise LiveLoopError(f'the estimator node exited (code {self._process.returncode}) '
-                                f'{doing}; its output:\n{self._process.output()}')
+    def _spin(self, timeout_s: float) -> None:
+        self._executor.spin_once(timeout_sec=timeout_s)
+
+    def _exit_error(self, doing: str) -> LiveLoopError:
+        return LiveLoopError(f'the estimator node exited (code {self._process.returncode}) '
+                             f'{doing}; its output:\n{self._process.output_tail()}')
 
     def wait_for_node(self, timeout_s: float = STARTUP_TIMEOUT_S) -> None:
         """Wait until the node subscribes every input and ``/clock`` and publishes its outputs.
@@ -124,29 +151,25 @@ class LiveLink:
         Raises:
             LiveLoopError: The node exited, or did not match within ``timeout_s``.
         """
-        deadline = time.monotonic() + timeout_s
-        while True:
-            self._check_alive('while starting')
-            missing = [name for name, publisher in self._publishers.items()
-                       if publisher.get_subscription_count() < 1]
-            missing += [subscription.topic_name for subscription in self._subscriptions
-                        if subscription.get_publisher_count() < 1]
-            if not missing:
-                return
-            if time.monotonic() > deadline:
-                raise LiveLoopError(
-                    f'the estimator node did not match {", ".join(missing)} within '
-                    f'{timeout_s:g} s (same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE in '
-                    f'both processes?); its output:\n{self._process.output()}')
-            self._executor.spin_once(timeout_sec=0.01)
+        def missing() -> list[str]:
+            return unmatched(self._publishers, self._subscriptions)
+
+        try:
+            self._process.wait_until(lambda: not missing(), spin=self._spin,
+                                     timeout_s=timeout_s, what='matched')
+        except NodeProcessError as err:
+            if self._process.poll() is not None:
+                raise self._exit_error('while starting') from err
+            raise LiveLoopError(
+                f'the estimator node did not match {", ".join(missing())} within '
+                f'{timeout_s:g} s (same ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE in '
+                f'both processes?); its output:\n{self._process.output_tail()}') from err
 
     def _messages(self, stamp_ns: int, torque_nm: float, gear: int | None,
                   wheel_speeds_radps: WheelQuad) -> list[tuple[str, Any]]:
-        from builtin_interfaces.msg import Time
         from std_msgs.msg import Header
 
-        seconds, nanoseconds = divmod(stamp_ns, 1_000_000_000)
-        stamp = Time(sec=seconds, nanosec=nanoseconds)
+        stamp = time_msg(stamp_ns)
         header = Header(stamp=stamp, frame_id=FRAME_ID)
         types = self._types
         front_left, front_right, rear_left, rear_right = wheel_speeds_radps
@@ -168,28 +191,33 @@ class LiveLink:
             LiveLoopError: No answer within ``reply_timeout_s``, or the node exited.
         """
         messages = self._messages(stamp_ns, torque_nm, gear, wheel_speeds_radps)
-        for name, message in messages:
-            self._publishers[name].publish(message)
-        start = time.monotonic()
-        resend_at = start + self.resend_after_s
+        self._publish(messages)
         received = self._received
-        while not all(stamp_ns in store for store in received.values()):
-            now = time.monotonic()
-            if now - start > self.reply_timeout_s:
-                self._check_alive(f'before answering stamp {stamp_ns} ns')
-                raise LiveLoopError(
-                    f'the estimator node sent no outputs for stamp {stamp_ns} ns within '
-                    f'{self.reply_timeout_s:g} s (inputs sent {1 + self.resends} times); its '
-                    f'output:\n{self._process.output()}')
-            if now > resend_at:
-                self._check_alive(f'before answering stamp {stamp_ns} ns')
-                for name, message in messages[1:]:
-                    self._publishers[name].publish(message)
-                self.resends += 1
-                resend_at = now + self.resend_after_s
-            self._executor.spin_once(timeout_sec=_SPIN_S)
-        loads, state, cap = (received[name].pop(stamp_ns) for name in
-                             ('wheel_loads', 'traction_state', 'torque_cap'))
+
+        def take() -> tuple[Any, Any, Any] | None:
+            if not all(stamp_ns in store for store in received.values()):
+                return None
+            loads, state, cap = (received[name].pop(stamp_ns) for name in
+                                 ('wheel_loads', 'traction_state', 'torque_cap'))
+            return loads, state, cap
+
+        def resend() -> None:
+            self._publish(messages[1:])
+            self.resends += 1
+
+        def timed_out(sends: int) -> LiveLoopError:
+            return LiveLoopError(
+                f'the estimator node sent no outputs for stamp {stamp_ns} ns within '
+                f'{self.reply_timeout_s:g} s (inputs sent {sends} times); its '
+                f'output:\n{self._process.output_tail()}')
+
+        answer = await_answer(
+            take, process=self._process, spin=self._spin, timeout_s=self.reply_timeout_s,
+            resend_after_s=self.resend_after_s, resend=resend, timed_out=timed_out,
+            exited=lambda: self._exit_error(f'before answering stamp {stamp_ns} ns'),
+            spin_s=_SPIN_S)
+        assert answer is not None  # no stop request here
+        loads, state, cap = answer
         for store in received.values():  # late repeats of earlier instants
             for old in [key for key in store if key < stamp_ns]:
                 del store[old]
@@ -202,6 +230,17 @@ class LiveLink:
             slip_ratio=_quad(state.slip_ratio),
             wheel_loads_n=(float(loads.front_left), float(loads.front_right),
                            float(loads.rear_left), float(loads.rear_right)))
+
+
+    def _publish(self, messages: list[tuple[str, Any]]) -> None:
+        """Publish in order, the wheel speeds :data:`INPUT_SETTLE_S` after the torque/gear."""
+        pacer, publishers = self._pacer, self._publishers
+        for name, message in messages:
+            if name == 'wheel_speeds':
+                pacer.before_wheel_speeds()
+            publishers[name].publish(message)
+            if name in ('engine_torque', 'gear'):
+                pacer.sent_input()
 
 
 def _quad(values: Any) -> WheelQuad:
@@ -244,10 +283,12 @@ class ShadowedLink:
 @contextmanager
 def live_link(params_file: str | os.PathLike[str], *, namespace: str = DEFAULT_NAMESPACE,
               startup_timeout_s: float = STARTUP_TIMEOUT_S,
-              reply_timeout_s: float = REPLY_TIMEOUT_S) -> Iterator[LiveLink]:
+              reply_timeout_s: float = REPLY_TIMEOUT_S,
+              input_settle_s: float = INPUT_SETTLE_S) -> Iterator[LiveLink]:
     """Start the node on ``params_file`` and yield a link to it, matched and ready.
 
-    The node and this side's rclpy context are shut down on leaving the block.
+    The node and this side's rclpy context are shut down on leaving the block. The timeouts
+    and ``input_settle_s`` are those of :class:`LiveLink`.
 
     Raises:
         LiveLoopError: The node did not start or match in time.
@@ -258,7 +299,14 @@ def live_link(params_file: str | os.PathLike[str], *, namespace: str = DEFAULT_N
     from rclpy.signals import SignalHandlerOptions
 
     context = Context()
-    with EstimatorNodeProcess(params_file, namespace=namespace) as process:
+    process = NodeProcess(params_file, ros_args=('-r', f'__ns:={namespace}',
+                                                 '-p', 'use_sim_time:=true'),
+                          stop_timeout_s=NODE_STOP_TIMEOUT_S)
+    try:
+        process.start()
+    except NodeProcessError as err:
+        raise LiveLoopError(str(err)) from err
+    try:
         rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
         try:
             node = rclpy.create_node('tract_prototype_sim', namespace=namespace,
@@ -266,7 +314,8 @@ def live_link(params_file: str | os.PathLike[str], *, namespace: str = DEFAULT_N
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
             try:
-                link = LiveLink(node, executor, process, reply_timeout_s=reply_timeout_s)
+                link = LiveLink(node, executor, process, reply_timeout_s=reply_timeout_s,
+                                input_settle_s=input_settle_s)
                 link.wait_for_node(startup_timeout_s)
                 yield link
             finally:
@@ -275,3 +324,5 @@ def live_link(params_file: str | os.PathLike[str], *, namespace: str = DEFAULT_N
         finally:
             context.try_shutdown()
             context.destroy()
+    finally:
+        process.close()

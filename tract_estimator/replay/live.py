@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -48,6 +47,14 @@ from tract_estimator.io.topics import OUTPUT_TOPICS, topic_name
 from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
 from tract_estimator.replay.conversions import InputMessage, header_stamp_ns, to_input
 from tract_estimator.replay.topics import find_topics
+from tract_estimator.ros.lockstep import (
+    INPUT_SETTLE_S,
+    InputPacer,
+    await_answer,
+    spin_until,
+    time_msg,
+    unmatched,
+)
 from tract_estimator.ros.process import NodeProcess
 from tract_estimator.runtime import GearSample, InputName, TorqueSample
 
@@ -56,7 +63,6 @@ DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 PROGRESS_EVERY = 2000
 """Messages between progress callbacks."""
 
-_NS_PER_S = 1_000_000_000
 _INPUT_TYPES: dict[InputName, type[Any]] = {
     InputName.ENGINE_TORQUE: EngineTorque,
     InputName.GEAR: GearState,
@@ -90,6 +96,9 @@ class LiveSettings:
         settle_s: Time given to discovery after the topics matched on this side, before the
             first message [s]: matching is seen on each side separately, and a sample sent
             before the node's side has matched would be dropped.
+        input_settle_s: Least time between a step's last torque or gear message and its
+            wheel speeds [s] (:data:`~tract_estimator.ros.lockstep.INPUT_SETTLE_S`): DDS does
+            not order samples across topics; 0 for no pause.
         record_diagnostics: Also record the node's ``/diagnostics``, at the sim time of receipt.
         executor: The node's ``--executor``.
         ros_args: More ``--ros-args`` for the node (remaps, ``-p`` overrides).
@@ -100,6 +109,7 @@ class LiveSettings:
     resend_after_s: float = 1.0
     startup_timeout_s: float = 30.0
     settle_s: float = 0.3
+    input_settle_s: float = INPUT_SETTLE_S
     record_diagnostics: bool = False
     executor: str = 'single'
     ros_args: tuple[str, ...] = ()
@@ -140,11 +150,6 @@ class LiveReplaySummary:
                 'diagnostics': self.diagnostics, 'elapsed_s': self.elapsed_s}
 
 
-def _time_msg(nanoseconds: int) -> Time:
-    sec, nanosec = divmod(nanoseconds, _NS_PER_S)
-    return Time(sec=sec, nanosec=nanosec)
-
-
 @dataclass(slots=True)
 class _Received:
     """Outputs of one topic that arrived and are not yet written: stamp -> CDR bytes."""
@@ -155,12 +160,14 @@ class _Received:
 class _Player:
     """The player node: publishes clock and inputs, collects the node's outputs."""
 
-    def __init__(self, context: Context, namespace: str, *, record_diagnostics: bool) -> None:
+    def __init__(self, context: Context, namespace: str, *, record_diagnostics: bool,
+                 input_settle_s: float = INPUT_SETTLE_S) -> None:
         self.node = Node('tract_replay_player', context=context,
                          start_parameter_services=False, enable_rosout=False)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.clock_pub = self.node.create_publisher(Clock, '/clock', _CLOCK_QOS)
+        self.pacer = InputPacer(self.spin, input_settle_s)
         self.input_pubs = {
             name: self.node.create_publisher(message_type, topic_name(namespace, name.value),
                                              qos_profile_sensor_data)
@@ -190,18 +197,25 @@ class _Player:
 
     def connected(self) -> bool:
         """Whether every publisher and subscription has matched the node's, on this side."""
-        return (self.clock_pub.get_subscription_count() > 0
-                and all(pub.get_subscription_count() > 0 for pub in self.input_pubs.values())
-                and all(sub.get_publisher_count() > 0 for sub in self.subscriptions))
+        publishers = {name.value: pub for name, pub in self.input_pubs.items()}
+        return not unmatched({'/clock': self.clock_pub, **publishers}, self.subscriptions)
 
     def spin(self, timeout_s: float) -> None:
         """Run the callbacks that are ready, waiting at most ``timeout_s``."""
         self.executor.spin_once(timeout_sec=timeout_s)
 
     def publish(self, name: InputName, log_time_ns: int, data: bytes) -> None:
-        """``/clock`` at the message's log time, then the message's recorded bytes."""
-        self.clock_pub.publish(Clock(clock=_time_msg(log_time_ns)))
+        """``/clock`` at the message's log time, then the message's recorded bytes.
+
+        Wheel speeds wait until ``input_settle_s`` has passed since the last torque or gear.
+        """
+        wheel_speeds = name is InputName.WHEEL_SPEEDS
+        if wheel_speeds:
+            self.pacer.before_wheel_speeds()
+        self.clock_pub.publish(Clock(clock=time_msg(log_time_ns)))
         self.input_pubs[name].publish(data)
+        if not wheel_speeds:
+            self.pacer.sent_input()
 
     def take_answer(self, stamp_ns: int | None) -> dict[str, bytes] | None:
         """The three outputs stamped ``stamp_ns`` (the first complete set when None)."""
@@ -286,15 +300,14 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
         player: _Player | None = None
         try:
             player = _Player(context, topics.namespace,
-                             record_diagnostics=settings.record_diagnostics)
+                             record_diagnostics=settings.record_diagnostics,
+                             input_settle_s=settings.input_settle_s)
             with process:
                 # A stop request ends the wait too; the loop below then stops at once.
                 process.wait_until(lambda: player.connected() or stop(), spin=player.spin,
                                    timeout_s=settings.startup_timeout_s,
                                    what='connected to the player')
-                settle_end = time.monotonic() + settings.settle_s
-                while time.monotonic() < settle_end:
-                    player.spin(0.01)
+                spin_until(time.monotonic() + settings.settle_s, player.spin)
                 run = _LockStep(reader, player, process, settings, log, stop)
                 out.parent.mkdir(parents=True, exist_ok=True)
                 with BagWriter(out) as writer:
@@ -417,28 +430,23 @@ class _LockStep:
         """
         expected = stamp_ns or None
         settings, player = self.settings, self.player
-        now = time.monotonic()
-        give_up, resend = now + settings.response_timeout_s, now + settings.resend_after_s
-        sends = 1
-        while True:
-            answer = player.take_answer(expected)
-            if answer is not None:
-                return answer
-            if self.stop():
-                return None
-            if self.process.poll() is not None:
-                raise LiveReplayError(str(self.process.exit_error(
-                    f'during the replay (at log time {wheel_speeds.log_time_ns} ns)')))
-            now = time.monotonic()
-            if now > give_up:
-                raise LiveReplayError(
-                    f'the node did not answer the wheel_speeds message at log time '
-                    f'{wheel_speeds.log_time_ns} ns (stamp {wheel_speeds.sample.stamp_ns} ns) '
-                    f'within {settings.response_timeout_s:g} s, sent {sends} times')
-            if now > resend:
-                for name, log_time_ns, data in step:
-                    player.publish(name, log_time_ns, data)
-                sends += 1
-                self.resent_steps += 1
-                resend = now + settings.resend_after_s
-            player.spin(0.01)
+
+        def resend() -> None:
+            for name, log_time_ns, data in step:
+                player.publish(name, log_time_ns, data)
+            self.resent_steps += 1
+
+        def exited() -> LiveReplayError:
+            return LiveReplayError(str(self.process.exit_error(
+                f'during the replay (at log time {wheel_speeds.log_time_ns} ns)')))
+
+        def timed_out(sends: int) -> LiveReplayError:
+            return LiveReplayError(
+                f'the node did not answer the wheel_speeds message at log time '
+                f'{wheel_speeds.log_time_ns} ns (stamp {wheel_speeds.sample.stamp_ns} ns) '
+                f'within {settings.response_timeout_s:g} s, sent {sends} times')
+
+        return await_answer(
+            lambda: player.take_answer(expected), process=self.process, spin=player.spin,
+            timeout_s=settings.response_timeout_s, resend_after_s=settings.resend_after_s,
+            resend=resend, exited=exited, timed_out=timed_out, should_stop=self.stop)

@@ -30,7 +30,8 @@ STARTUP_TIMEOUT_S = 30.0
 STOP_TIMEOUT_S = 10.0
 """Default longest wait for the node to exit after SIGINT before it is killed [s]."""
 
-_STDERR_TAIL_CHARS = 4000
+OUTPUT_TAIL_CHARS = 4000
+"""How much of the end of the node's output an error message quotes [characters]."""
 
 
 class NodeProcessError(RuntimeError):
@@ -116,12 +117,15 @@ class NodeProcess:
         finally:
             self._log.seek(position)
 
+    def output_tail(self, chars: int = OUTPUT_TAIL_CHARS) -> str:
+        """The last ``chars`` characters of :meth:`output`, stripped; ``...`` marks a cut."""
+        text = self.output().strip()
+        return '...' + text[-chars:] if len(text) > chars else text
+
     def exit_error(self, when: str) -> NodeProcessError:
         """The error for a node that exited (code known) ``when`` (``'at start-up'`` ...)."""
         code = self.returncode
-        text = self.output().strip()
-        if len(text) > _STDERR_TAIL_CHARS:
-            text = '...' + text[-_STDERR_TAIL_CHARS:]
+        text = self.output_tail()
         reason = {1: 'its parameters are invalid', 2: 'its arguments or parameter file were '
                   'refused'}.get(code or 0, 'it failed')
         message = (f'the tract_estimator node exited with code {code} {when}: {reason} '
