@@ -173,14 +173,16 @@ class Ros:
 
     def close(self) -> None:
         """Stop the executors, destroy the nodes and shut the context down."""
+        # Join the spin threads before the context goes: an executor still waiting on a shut
+        # down context raises RCLError in its thread.
         for executor, _thread in self._executors:
             executor.shutdown(timeout_sec=2.0)
+        for _executor, thread in self._executors:
+            thread.join(timeout=2.0)
         for node in self._nodes:
             node.destroy_node()
         if self.context is not None:
             rclpy.try_shutdown(context=self.context)
-        for _executor, thread in self._executors:
-            thread.join(timeout=2.0)
 
 
 def assert_close(actual: float, expected: float, tolerance: float = 1e-6) -> None:

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import (
     ExternalShutdownException,
     MultiThreadedExecutor,
@@ -316,12 +317,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         rclpy.logging.get_logger(NODE_NAME).error(str(err))
         rclpy.try_shutdown()
         return 1
+    except (KeyboardInterrupt, ExternalShutdownException):  # stopped while starting up
+        rclpy.try_shutdown()
+        return 0
     executor = _make_executor(options.executor)
     executor.add_node(node)
     try:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        # rclpy's SIGINT handler shuts the context down; an executor caught between two waits
+        # then fails to build its wait set. That is the shutdown asked for, not an error.
+        if rclpy.ok():
+            raise
     finally:
         executor.shutdown()
         node.destroy_node()
