@@ -46,6 +46,7 @@ from tract_estimator.io.errors import BagError
 from tract_estimator.io.topics import OUTPUT_TOPICS, topic_name
 from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
 from tract_estimator.replay.conversions import InputMessage, header_stamp_ns, to_input
+from tract_estimator.replay.offline import BagCopier
 from tract_estimator.replay.topics import find_topics
 from tract_estimator.ros.lockstep import (
     INPUT_SETTLE_S,
@@ -60,8 +61,6 @@ from tract_estimator.runtime import GearSample, InputName, TorqueSample
 
 DIAGNOSTICS_TOPIC = '/diagnostics'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
-PROGRESS_EVERY = 2000
-"""Messages between progress callbacks."""
 
 _INPUT_TYPES: dict[InputName, type[Any]] = {
     InputName.ENGINE_TORQUE: EngineTorque,
@@ -346,30 +345,16 @@ class _LockStep:
         """Replay every message of the bag into ``writer``."""
         reader, log = self.reader, self.log
         replaced = set(outputs.values())
-        copied = {channel.key: writer.add_channel(channel) for channel in reader.channels
-                  if channel.topic not in replaced}
+        copier = BagCopier(reader, writer, replaced)
         output_ids = {relative: writer.add_topic(topic, OUTPUT_TOPICS[relative],
                                                  qos=OfferedQos.RELIABLE)
                       for relative, topic in outputs.items()}
         diagnostics_id = (writer.add_topic(DIAGNOSTICS_TOPIC, DIAGNOSTICS_TYPE,
                                            qos=OfferedQos.RELIABLE)
                           if self.settings.record_diagnostics else None)
-        total = reader.message_count or 0
         step: list[tuple[InputName, int, bytes]] = []
-        for index, message in enumerate(reader.messages()):
-            if self.stop():
-                self.interrupted = True
-                break
-            if progress is not None and total and index % PROGRESS_EVERY == 0:
-                progress(index / total)
+        for message in copier.messages(progress=progress, should_stop=self.stop):
             channel = message.channel
-            if channel.topic in replaced:
-                continue
-            channel_id = copied.get(channel.key)
-            if channel_id is None:
-                channel_id = copied[channel.key] = writer.add_channel(channel)
-            writer.write(channel_id, message.log_time_ns, message.data,
-                         publish_time_ns=message.publish_time_ns)
             log.copied_messages += 1
             name = inputs.get(channel.topic)
             if name is not None:
@@ -402,6 +387,7 @@ class _LockStep:
                                    f'the fields of its type: {err}') from err
             self._write_diagnostics(writer, diagnostics_id)
         self._write_diagnostics(writer, diagnostics_id)
+        self.interrupted = self.interrupted or copier.interrupted
         if progress is not None and not self.interrupted:
             progress(1.0)
 

@@ -104,6 +104,47 @@ def estimate_stream(estimator: Estimator, messages: Iterable[InputMessage],
             yield message, output
 
 
+class BagCopier:
+    """Copies a bag's messages into a writer, in log-time order, as a replay reads them.
+
+    Messages on the ``replaced`` topics (outputs a live node once recorded) are left out: the
+    replay writes its own. The channels are added to the writer on construction, so that the
+    output bag lists them before the replay's output topics.
+    """
+
+    def __init__(self, reader: BagReader, writer: BagWriter, replaced: set[str]) -> None:
+        """Add every channel of ``reader`` not on a ``replaced`` topic to ``writer``."""
+        self._reader, self._writer, self._replaced = reader, writer, replaced
+        self._channels = {channel.key: writer.add_channel(channel) for channel in reader.channels
+                          if channel.topic not in replaced}
+        self.copied = 0
+        """Messages copied so far."""
+        self.interrupted = False
+        """Whether ``should_stop`` ended :meth:`messages` early."""
+
+    def messages(self, *, progress: Callable[[float], None] | None = None,
+                 should_stop: Callable[[], bool] | None = None) -> Iterator[BagMessage]:
+        """Each message, once it is copied; stops early when ``should_stop`` returns True."""
+        total = self._reader.message_count or 0
+        channels, writer = self._channels, self._writer
+        for index, message in enumerate(self._reader.messages()):
+            if should_stop is not None and should_stop():
+                self.interrupted = True
+                return
+            if progress is not None and total and index % PROGRESS_EVERY == 0:
+                progress(index / total)
+            channel = message.channel
+            if channel.topic in self._replaced:
+                continue
+            channel_id = channels.get(channel.key)
+            if channel_id is None:
+                channel_id = channels[channel.key] = writer.add_channel(channel)
+            writer.write(channel_id, message.log_time_ns, message.data,
+                         publish_time_ns=message.publish_time_ns)
+            self.copied += 1
+            yield message
+
+
 def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
                    out_path: str | os.PathLike[str], *,
                    settings: ReplaySettings | None = None,
@@ -146,32 +187,17 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
         layouts = {channel.key: fixed_layout(channel, type_short_name(channel.type_name))
                    for channel in reader.channels}
         estimator = Estimator(params, settings.estimator)
-        total = reader.message_count or 0
-        interrupted = False
         out.parent.mkdir(parents=True, exist_ok=True)
         with BagWriter(out) as writer:
-            copied = {channel.key: writer.add_channel(channel) for channel in reader.channels
-                      if channel.topic not in replaced}
+            copier = BagCopier(reader, writer, replaced)
             output_ids = {relative: writer.add_topic(topic, OUTPUT_TOPICS[relative],
                                                      qos=OfferedQos.RELIABLE)
                           for relative, topic in outputs.items()}
             loads_id, state_id, cap_id = (output_ids['wheel_loads'],
                                           output_ids['traction_state'], output_ids['torque_cap'])
-            for index, message in enumerate(reader.messages()):
-                if should_stop is not None and should_stop():
-                    interrupted = True
-                    break
-                if progress is not None and total and index % PROGRESS_EVERY == 0:
-                    progress(index / total)
+            for message in copier.messages(progress=progress, should_stop=should_stop):
                 channel = message.channel
-                if channel.topic in replaced:
-                    continue
-                channel_id = copied.get(channel.key)
-                if channel_id is None:
-                    channel_id = copied[channel.key] = writer.add_channel(channel)
                 log_time = message.log_time_ns
-                writer.write(channel_id, log_time, message.data,
-                             publish_time_ns=message.publish_time_ns)
                 record.copied_messages += 1
                 name = inputs.get(channel.topic)
                 if name is not None:
@@ -193,10 +219,10 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
                 elif channel.topic in truth:
                     _record_truth(record, reader, message, truth[channel.topic],
                                   layouts.get(channel.key), source=bag)
-        if progress is not None and not interrupted:
+        if progress is not None and not copier.interrupted:
             progress(1.0)
     return record.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
-                          interrupted=interrupted)
+                          interrupted=copier.interrupted)
 
 
 def _record_truth(record: ReplayLog | RunningSummary, reader: BagReader, message: BagMessage,
