@@ -98,3 +98,26 @@ def test_drive_slip_counts_reverse_wheelspin() -> None:
     assert ratios[2] < 0.0
     assert_allclose(drive_slip(ratios, rear_driven, -1), 0.5)
     assert_allclose(drive_slip(ratios, rear_driven, 1), 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize('torque_nm', [150.0, -150.0])
+def test_driveline_losses_oppose_the_flow_of_power(torque_nm: float) -> None:
+    """Driving: T N eta; engine braking: T N / eta; the inverse of eq 2-9 undoes either."""
+    from tract_estimator.core.driveline import (
+        engine_torque_for_force_nm,
+        ideal_tractive_force_n,
+        wheel_torque_nm,
+    )
+
+    gear = PICKUP.gear(2)
+    eta, ratio = gear.efficiency, gear.overall_ratio
+    expected = torque_nm * ratio * (eta if torque_nm > 0 else 1.0 / eta)
+    assert_allclose(wheel_torque_nm(torque_nm, gear), expected, rtol=1e-15)
+    force = ideal_tractive_force_n(torque_nm, gear, PICKUP.tire_radius_m)
+    assert_allclose(engine_torque_for_force_nm(force, gear, PICKUP.tire_radius_m, 0.0),
+                    torque_nm, rtol=1e-12)
+    batch = evaluate_batch(PICKUP, engine_torque_nm=[torque_nm], gear=[2],
+                           wheel_speeds_radps=[ROLLING_5MPS])
+    point = evaluate(PICKUP, engine_torque_nm=torque_nm, gear=2,
+                     wheel_speeds_radps=ROLLING_5MPS)
+    assert_allclose(batch.drive_force_n[0], point.drive_force_n, rtol=1e-12)

@@ -17,6 +17,7 @@ from tract_estimator.core.driveline import (
     rotating_mass_kg,
     tractive_force_n,
     wheel_speed_radps,
+    wheel_torque_nm,
 )
 from tract_estimator.core.errors import OperatingPointError, ParameterError
 from tract_estimator.core.estimate import Estimate, evaluate
@@ -75,4 +76,5 @@ __all__ = [
     'vehicle_speed_mps',
     'wheel_loads',
     'wheel_speed_radps',
+    'wheel_torque_nm',
 ]

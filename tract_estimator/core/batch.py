@@ -139,7 +139,9 @@ def evaluate_batch(model: VehicleModel, *, engine_torque_nm: npt.ArrayLike,
 
     # Drive force: eq 2-9 with the equation of motion (see cap.drive_force_n).
     share = rotating / mass_t
-    ideal = torque * ratio * efficiency / radius
+    # Losses against the flow of power: divided by eta_tf while the engine brakes.
+    ideal = np.where(torque >= 0.0, efficiency * ratio * torque,
+                     ratio * torque / efficiency) / radius
     force = np.where(ratio == 0.0, 0.0, (ideal + share * road_load) / (1.0 + share))
 
     def limit_in(direction: FloatArray) -> FloatArray:
@@ -173,7 +175,9 @@ def evaluate_batch(model: VehicleModel, *, engine_torque_nm: npt.ArrayLike,
     accel = (transmitted - road_load) / mass_t
     with np.errstate(divide='ignore', invalid='ignore', over='ignore'):
         accel_limit = (gear_limit - road_load) / mass_t
-        cap = radius * (gear_limit + rotating * accel_limit) / (ratio * efficiency)
+        cap_wheel = radius * (gear_limit + rotating * accel_limit)
+        cap = cap_wheel / (ratio * efficiency)
+        cap = np.where(cap >= 0.0, cap, cap_wheel * efficiency / ratio)  # a braking cap
         margin = 1.0 - force / limit
     cap = np.where(ratio == 0.0, np.inf, cap)
     margin = np.where(limit == 0.0, np.where(force == 0.0, 1.0, -np.inf), margin)

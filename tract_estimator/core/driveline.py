@@ -99,10 +99,25 @@ def wheel_speed_radps(engine_speed_radps: float, overall_ratio: float) -> float:
     return engine_speed_radps / overall_ratio
 
 
+def wheel_torque_nm(engine_torque_nm: float, gear: GearModel) -> float:
+    """Torque the driveline delivers to the driven wheels together [N m].
+
+    ``T_e N_tf eta_tf`` while the engine drives (eq 2-9); while the wheels drive the engine
+    (engine braking, ``T_e < 0``) power flows the other way and the losses with it, so
+    ``T_e N_tf / eta_tf``.
+    """
+    if engine_torque_nm >= 0.0:
+        return gear.efficiency * gear.overall_ratio * engine_torque_nm
+    return gear.overall_ratio * engine_torque_nm / gear.efficiency
+
+
 def ideal_tractive_force_n(engine_torque_nm: float, gear: GearModel,
                            tire_radius_m: float) -> float:
-    """Tractive force with inertial losses neglected, T_e N_tf eta_tf / r [N] (eq 2-9)."""
-    return engine_torque_nm * gear.overall_ratio * gear.efficiency / tire_radius_m
+    """Tractive force with inertial losses neglected, T_e N_tf eta_tf / r [N] (eq 2-9).
+
+    Engine braking divides by the efficiency instead (see :func:`wheel_torque_nm`).
+    """
+    return wheel_torque_nm(engine_torque_nm, gear) / tire_radius_m
 
 
 def tractive_force_n(engine_torque_nm: float, gear: GearModel, tire_radius_m: float,
@@ -119,7 +134,10 @@ def engine_torque_for_force_nm(force_n: float, gear: GearModel, tire_radius_m: f
                                accel_mps2: float) -> float:
     """Engine torque that puts ``force_n`` on the ground while accelerating at ``accel_mps2``.
 
-    Eq 2-9 solved for T_e: ``T_e = r (F_x + M_r a_x) / (N_tf eta_tf)`` [N m]. Needs a gear.
+    Eq 2-9 solved for T_e: ``T_e = r (F_x + M_r a_x) / (N_tf eta_tf)`` [N m], or
+    ``r (F_x + M_r a_x) eta_tf / N_tf`` when that torque brakes (the inverse of
+    :func:`wheel_torque_nm`). Needs a gear.
     """
-    return (tire_radius_m * (force_n + gear.rotating_mass_kg * accel_mps2)
-            / (gear.overall_ratio * gear.efficiency))
+    wheel = tire_radius_m * (force_n + gear.rotating_mass_kg * accel_mps2)
+    driving = wheel / (gear.overall_ratio * gear.efficiency)
+    return driving if driving >= 0.0 else wheel * gear.efficiency / gear.overall_ratio

@@ -45,6 +45,7 @@ import random
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+from tract_estimator.core.driveline import wheel_torque_nm
 from tract_estimator.core.limits import traction_limit
 from tract_estimator.core.loads import wheel_loads
 from tract_estimator.core.model import VehicleModel
@@ -284,7 +285,7 @@ class LongitudinalSimulator:
         limiter = min(1.0, max(0.0, (settings.engine_speed_limit_radps - engine_speed)
                                / settings.limiter_band_radps))
         engine_torque = requested_torque_nm * limiter if ratio != 0.0 else 0.0
-        input_torque = gear_model.efficiency * ratio * engine_torque
+        input_torque = wheel_torque_nm(engine_torque, gear_model)
 
         loads = self._loads()
         frictions = self._wheel_frictions()
