@@ -121,3 +121,17 @@ def test_driveline_losses_oppose_the_flow_of_power(torque_nm: float) -> None:
     point = evaluate(PICKUP, engine_torque_nm=torque_nm, gear=2,
                      wheel_speeds_radps=ROLLING_5MPS)
     assert_allclose(batch.drive_force_n[0], point.drive_force_n, rtol=1e-12)
+
+
+def test_awd_speed_under_engine_braking_takes_the_fastest_wheel() -> None:
+    """All-wheel drive: the slowest wheel under drive, the fastest while the engine brakes."""
+    awd = VehicleModel.from_params(load_params(CONFIG_DIR / 'modern_awd.yaml'))
+    speeds = (30.0, 29.0, 27.0, 28.0)
+    radius = awd.tire_radius_m
+    driving = evaluate(awd, engine_torque_nm=100.0, gear=2, wheel_speeds_radps=speeds)
+    braking = evaluate(awd, engine_torque_nm=-100.0, gear=2, wheel_speeds_radps=speeds)
+    assert_allclose(driving.speed_mps, 27.0 * radius)
+    assert_allclose(braking.speed_mps, 30.0 * radius)
+    batch = evaluate_batch(awd, engine_torque_nm=[100.0, -100.0], gear=[2, 2],
+                           wheel_speeds_radps=[speeds, speeds])
+    assert_allclose(batch.speed_mps, [27.0 * radius, 30.0 * radius])

@@ -74,13 +74,17 @@ def _gear_tables(model: VehicleModel,
     return ratio, efficiency, rotating
 
 
-def _vehicle_speed(layout: Layout, speeds: FloatArray, radius: float) -> FloatArray:
+def _vehicle_speed(layout: Layout, speeds: FloatArray, radius: float,
+                   engine_braking: npt.NDArray[np.bool_]) -> FloatArray:
     if layout is Layout.RWD:
         return 0.5 * (speeds[:, 0] + speeds[:, 1]) * radius
     if layout is Layout.FWD:
         return 0.5 * (speeds[:, 2] + speeds[:, 3]) * radius
-    slowest = np.argmin(np.abs(speeds), axis=1)
-    return np.asarray(speeds[np.arange(speeds.shape[0]), slowest] * radius, dtype=np.float64)
+    magnitudes = np.abs(speeds)
+    least_slip = np.where(engine_braking, np.argmax(magnitudes, axis=1),
+                          np.argmin(magnitudes, axis=1))
+    return np.asarray(speeds[np.arange(speeds.shape[0]), least_slip] * radius,
+                      dtype=np.float64)
 
 
 def evaluate_batch(model: VehicleModel, *, engine_torque_nm: npt.ArrayLike,
@@ -127,7 +131,8 @@ def evaluate_batch(model: VehicleModel, *, engine_torque_nm: npt.ArrayLike,
     gear_direction = np.sign(ratio)
     radius, mass_t = model.tire_radius_m, model.translating_mass_kg
 
-    speed = _vehicle_speed(model.params.drivetrain.layout, speeds, radius)
+    speed = _vehicle_speed(model.params.drivetrain.layout, speeds, radius,
+                           torque * gear_direction < 0.0)
     magnitude = np.abs(speed)
     travel = np.where(magnitude >= STANDSTILL_SPEED_MPS, np.sign(speed),
                       np.where(gear_direction != 0.0, gear_direction, 1.0))

@@ -76,7 +76,8 @@ def evaluate(model: VehicleModel, *, engine_torque_nm: float, gear: int,
             f'slip_speed_floor_mps = {slip_speed_floor_mps!r}: must be a number > 0')
     gear_state = model.gear(gear)
     radius = model.tire_radius_m
-    speed = vehicle_speed_mps(model.params.drivetrain.layout, wheel_speeds_radps, radius)
+    speed = vehicle_speed_mps(model.params.drivetrain.layout, wheel_speeds_radps, radius,
+                              engine_braking=engine_torque_nm * gear_state.direction < 0.0)
     magnitude = abs(speed)
     if magnitude >= STANDSTILL_SPEED_MPS:
         travel = 1 if speed > 0.0 else -1

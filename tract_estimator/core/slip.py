@@ -17,18 +17,20 @@ DEFAULT_SLIP_SPEED_FLOOR_MPS = 0.5
 
 
 def vehicle_speed_mps(layout: Layout, wheel_speeds_radps: tuple[float, float, float, float],
-                      tire_radius_m: float) -> float:
+                      tire_radius_m: float, *, engine_braking: bool = False) -> float:
     """Vehicle speed estimate [m/s], signed, from wheel speeds in front_left.. order.
 
     Rear drive: mean of the free-rolling front wheels; front drive: mean of the rear wheels.
-    With all four driven, the wheel of least speed magnitude, which under drive slips least.
+    With all four driven, the wheel that slips least: the one of least speed magnitude under
+    drive, of greatest magnitude while the engine brakes (``engine_braking``).
     """
     front_left, front_right, rear_left, rear_right = wheel_speeds_radps
     if layout is Layout.RWD:
         return 0.5 * (front_left + front_right) * tire_radius_m
     if layout is Layout.FWD:
         return 0.5 * (rear_left + rear_right) * tire_radius_m
-    return min(wheel_speeds_radps, key=abs) * tire_radius_m
+    pick = max if engine_braking else min
+    return pick(wheel_speeds_radps, key=abs) * tire_radius_m
 
 
 def slip_ratios(wheel_speeds_radps: tuple[float, float, float, float], tire_radius_m: float,
