@@ -42,18 +42,21 @@ class Differential(StrEnum):
     LIMITED_SLIP = 'limited_slip'
 
 
-def _check_positive(problems: list[str], name: str, value: float) -> None:
+def check_positive(problems: list[str], name: str, value: float) -> None:
+    """Append a problem line unless ``value`` is a finite number > 0."""
     if not (math.isfinite(value) and value > 0.0):
         problems.append(f'{name} = {value!r}: must be a finite number > 0')
 
 
-def _check_non_negative(problems: list[str], name: str, value: float) -> None:
+def check_non_negative(problems: list[str], name: str, value: float) -> None:
+    """Append a problem line unless ``value`` is a finite number >= 0."""
     if not (math.isfinite(value) and value >= 0.0):
         problems.append(f'{name} = {value!r}: must be a finite number >= 0')
 
 
-def _check_range(problems: list[str], name: str, value: float, low: float, high: float,
-                 *, low_open: bool = False) -> None:
+def check_range(problems: list[str], name: str, value: float, low: float, high: float,
+                *, low_open: bool = False) -> None:
+    """Append a problem line unless ``value`` lies in [low, high] ((low, high] if low_open)."""
     low_ok = value > low if low_open else value >= low
     if not (math.isfinite(value) and low_ok and value <= high):
         bracket = '(' if low_open else '['
@@ -96,7 +99,7 @@ class VehicleParams:
         found: list[str] = []
         for name in ('mass_kg', 'wheelbase_m', 'cg_height_m', 'track_front_m', 'track_rear_m',
                      'tire_radius_m'):
-            _check_positive(found, f'{prefix}.{name}', getattr(self, name))
+            check_positive(found, f'{prefix}.{name}', getattr(self, name))
         wheelbase = self.wheelbase_m
         if math.isfinite(wheelbase) and wheelbase > 0.0 and not (
                 0.0 < self.cg_to_front_axle_m < wheelbase):
@@ -104,7 +107,7 @@ class VehicleParams:
                          f'inside the wheelbase, in (0, {wheelbase:g})')
         for name in ('roll_stiffness_front_nm_per_rad', 'roll_stiffness_rear_nm_per_rad',
                      'wheel_inertia_kgm2', 'drag_area_m2'):
-            _check_non_negative(found, f'{prefix}.{name}', getattr(self, name))
+            check_non_negative(found, f'{prefix}.{name}', getattr(self, name))
         total_roll = self.roll_stiffness_front_nm_per_rad + self.roll_stiffness_rear_nm_per_rad
         if math.isfinite(total_roll) and total_roll <= 0.0:
             found.append(f'{prefix}.roll_stiffness_front_nm_per_rad + '
@@ -173,7 +176,7 @@ class DrivetrainParams:
         if not (math.isfinite(self.torque_bias_ratio) and self.torque_bias_ratio >= 1.0):
             found.append(f'{prefix}.torque_bias_ratio = {self.torque_bias_ratio!r}: '
                          'must be a finite number >= 1')
-        _check_range(found, f'{prefix}.front_torque_fraction', self.front_torque_fraction,
+        check_range(found, f'{prefix}.front_torque_fraction', self.front_torque_fraction,
                      0.0, 1.0)
         if not self.gear_ratios:
             found.append(f'{prefix}.gear_ratios = []: must list at least one forward gear')
@@ -182,16 +185,16 @@ class DrivetrainParams:
                          f'entries: must have one per gear, as {prefix}.gear_ratios has '
                          f'({len(self.gear_ratios)})')
         for index, ratio in enumerate(self.gear_ratios):
-            _check_positive(found, f'{prefix}.gear_ratios[{index}]', ratio)
+            check_positive(found, f'{prefix}.gear_ratios[{index}]', ratio)
         for index, efficiency in enumerate(self.gear_efficiencies):
-            _check_range(found, f'{prefix}.gear_efficiencies[{index}]', efficiency, 0.0, 1.0,
+            check_range(found, f'{prefix}.gear_efficiencies[{index}]', efficiency, 0.0, 1.0,
                          low_open=True)
-        _check_positive(found, f'{prefix}.reverse_ratio', self.reverse_ratio)
-        _check_range(found, f'{prefix}.reverse_efficiency', self.reverse_efficiency, 0.0, 1.0,
+        check_positive(found, f'{prefix}.reverse_ratio', self.reverse_ratio)
+        check_range(found, f'{prefix}.reverse_efficiency', self.reverse_efficiency, 0.0, 1.0,
                      low_open=True)
-        _check_positive(found, f'{prefix}.final_drive_ratio', self.final_drive_ratio)
-        _check_non_negative(found, f'{prefix}.engine_inertia_kgm2', self.engine_inertia_kgm2)
-        _check_non_negative(found, f'{prefix}.driveshaft_inertia_kgm2',
+        check_positive(found, f'{prefix}.final_drive_ratio', self.final_drive_ratio)
+        check_non_negative(found, f'{prefix}.engine_inertia_kgm2', self.engine_inertia_kgm2)
+        check_non_negative(found, f'{prefix}.driveshaft_inertia_kgm2',
                             self.driveshaft_inertia_kgm2)
         return found
 
@@ -229,12 +232,12 @@ class RoadParams:
     def problems(self, prefix: str = 'road') -> list[str]:
         """Every non-physical value, one line each with its dotted name and allowed range."""
         found: list[str] = []
-        _check_range(found, f'{prefix}.friction_coefficient', self.friction_coefficient, 0.0,
+        check_range(found, f'{prefix}.friction_coefficient', self.friction_coefficient, 0.0,
                      MAX_FRICTION_COEFFICIENT, low_open=True)
-        _check_range(found, f'{prefix}.grade_percent', self.grade_percent, -50.0, 50.0)
-        _check_range(found, f'{prefix}.rolling_resistance_coefficient',
+        check_range(found, f'{prefix}.grade_percent', self.grade_percent, -50.0, 50.0)
+        check_range(found, f'{prefix}.rolling_resistance_coefficient',
                      self.rolling_resistance_coefficient, 0.0, 0.1)
-        _check_range(found, f'{prefix}.air_density_kgpm3', self.air_density_kgpm3, 0.0, 2.0)
+        check_range(found, f'{prefix}.air_density_kgpm3', self.air_density_kgpm3, 0.0, 2.0)
         return found
 
     @property

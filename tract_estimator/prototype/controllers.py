@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
+from tract_estimator.core.params import check_non_negative
 from tract_estimator.core.slip import drive_slip
 from tract_estimator.prototype.errors import ControllerLoadError, ControllerSettingsError
 from tract_estimator.runtime import Status
@@ -151,9 +152,7 @@ class ControllerSettings:
         if not (math.isfinite(self.target_slip) and 0.0 < self.target_slip <= 1.0):
             found.append(f'controller.target_slip = {self.target_slip!r}: must lie in (0, 1]')
         for name in ('kp_nm', 'ki_nm_per_s'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                found.append(f'controller.{name} = {value!r}: must be a finite number >= 0')
+            check_non_negative(found, f'controller.{name}', getattr(self, name))
         return found
 
     @classmethod

@@ -25,7 +25,7 @@ from enum import IntEnum, StrEnum
 from tract_estimator.core.driveline import unknown_gear_message
 from tract_estimator.core.estimate import Estimate, evaluate
 from tract_estimator.core.model import VehicleModel
-from tract_estimator.core.params import TractionParams
+from tract_estimator.core.params import TractionParams, check_positive
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS
 
 
@@ -97,9 +97,7 @@ class EstimatorSettings:
         found: list[str] = []
         for name in ('engine_torque_timeout_s', 'gear_timeout_s', 'wheel_speeds_timeout_s',
                      'max_abs_torque_nm', 'max_abs_wheel_speed_radps', 'slip_speed_floor_mps'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                found.append(f'{prefix}.{name} = {value!r}: must be a finite number > 0')
+            check_positive(found, f'{prefix}.{name}', getattr(self, name))
         if not math.isfinite(self.fallback_torque_cap_nm):
             found.append(f'{prefix}.fallback_torque_cap_nm = {self.fallback_torque_cap_nm!r}: '
                          'must be a finite number')
