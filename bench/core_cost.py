@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 
 from bench.table import Row, checked
+from tract_estimator.config.params_file import load_params
 from tract_estimator.core.batch import evaluate_batch
 from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.model import VehicleModel
-from tract_estimator.io.params_file import load_params
 from tract_estimator.runtime import Estimator, GearSample, TorqueSample, WheelSpeedSample
 
 SCALAR_TARGET_US = 10.0

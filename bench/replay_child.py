@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from tract_estimator.io.params_file import load_params
+from tract_estimator.config.params_file import load_params
 from tract_estimator.replay import replay_offline
 
 

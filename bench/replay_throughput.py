@@ -23,7 +23,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from bench.table import Row, checked
-from tract_estimator.io.params_file import load_params
+from tract_estimator.config.params_file import load_params
 from tract_estimator.replay import replay_offline
 
 SPEEDUP_TARGET = 2.0

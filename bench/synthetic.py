@@ -13,9 +13,9 @@ import math
 import os
 from pathlib import Path
 
-from tract_estimator.io.bags import BagWriter, OfferedQos
-from tract_estimator.io.cdr import encode_engine_torque, encode_gear_state, encode_wheel_quad
-from tract_estimator.io.topics import INPUT_TOPICS
+from tract_estimator.bag.mcap_bag import BagWriter, OfferedQos
+from tract_estimator.messages.cdr import encode_engine_torque, encode_gear_state, encode_wheel_quad
+from tract_estimator.messages.topics import INPUT_TOPICS
 from tract_estimator.sim.record import SIM_EPOCH_NS
 
 GENERATOR_VERSION = '1'

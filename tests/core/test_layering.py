@@ -20,8 +20,8 @@ BLOCKER = textwrap.dedent('''
             return None
 
     sys.meta_path.insert(0, Block())
-    import tract_estimator.core, tract_estimator.io.params_file, tract_estimator.runtime
-    import tract_estimator.io.estimator_settings
+    import tract_estimator.core, tract_estimator.config.params_file, tract_estimator.runtime
+    import tract_estimator.config.estimator_settings
     import tract_estimator.cli.limits
     loaded = sorted(name for name in sys.modules if name.split('.')[0] == 'rclpy')
     print('rclpy modules:', loaded)

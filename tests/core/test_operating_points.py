@@ -9,12 +9,12 @@ import pytest
 from numpy.testing import assert_allclose
 
 from tests.core.vehicles import CONFIG_DIR
+from tract_estimator.config.params_file import load_params
 from tract_estimator.core.batch import evaluate_batch
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.limits import traction_limit
 from tract_estimator.core.model import VehicleModel
-from tract_estimator.io.params_file import load_params
 
 PICKUP = VehicleModel.from_params(load_params(CONFIG_DIR / 'modern_pickup.yaml'))
 ROLLING_5MPS = (12.5, 12.5, 12.5, 12.5)

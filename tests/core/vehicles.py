@@ -8,6 +8,7 @@ from typing import Any
 
 from hypothesis import strategies as st
 
+from tract_estimator.config.params_file import load_params
 from tract_estimator.core.params import (
     AxleType,
     Differential,
@@ -17,7 +18,6 @@ from tract_estimator.core.params import (
     TractionParams,
     VehicleParams,
 )
-from tract_estimator.io.params_file import load_params
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / 'config'
 

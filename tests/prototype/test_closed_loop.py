@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
+from tract_estimator.bag.mcap_bag import BagReader
+from tract_estimator.config.params_file import load_params
 from tract_estimator.core.limits import traction_limit
 from tract_estimator.core.model import VehicleModel
-from tract_estimator.io.bags import BagReader
-from tract_estimator.io.params_file import load_params
 from tract_estimator.prototype import (
     PROTOTYPE_SCENARIOS,
     ideal_launch,

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from tract_estimator.io.bags import BagWriter, OfferedQos
-from tract_estimator.io.cdr import encode_engine_torque, encode_gear_state, encode_wheel_quad
-from tract_estimator.io.topics import INPUT_TOPICS, topic_name
+from tract_estimator.bag.mcap_bag import BagWriter, OfferedQos
+from tract_estimator.messages.cdr import encode_engine_torque, encode_gear_state, encode_wheel_quad
+from tract_estimator.messages.topics import INPUT_TOPICS, topic_name
 
 REPO = Path(__file__).resolve().parents[2]
 

@@ -13,12 +13,12 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.writer import Writer as Ros2Writer
 
+from tract_estimator.bag.errors import BagError
+from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
+from tract_estimator.config.params_file import load_params
 from tract_estimator.core.params import TractionParams
-from tract_estimator.io.bags import BagReader, BagWriter, OfferedQos
-from tract_estimator.io.cdr import encode_engine_torque, encode_wheel_quad
-from tract_estimator.io.errors import BagError
-from tract_estimator.io.msgdefs import message_definition
-from tract_estimator.io.params_file import load_params
+from tract_estimator.messages.cdr import encode_engine_torque, encode_wheel_quad
+from tract_estimator.messages.definitions import message_definition
 from tract_estimator.replay import ReplaySettings, replay_offline
 
 BagFactory = Callable[..., Path]

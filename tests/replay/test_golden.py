@@ -9,7 +9,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
-from tract_estimator.io.params_file import load_params
+from tract_estimator.config.params_file import load_params
 from tract_estimator.replay import ReplaySummary, replay_offline
 from tract_estimator.replay.golden import differences, read_expectation
 from tract_estimator.sim.scenarios import SCENARIOS

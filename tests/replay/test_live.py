@@ -17,9 +17,9 @@ from typing import Any
 
 import pytest
 
-from tract_estimator.io.bags import BagReader
-from tract_estimator.io.estimator_settings import load_settings
-from tract_estimator.io.params_file import load_params
+from tract_estimator.bag.mcap_bag import BagReader
+from tract_estimator.config.estimator_settings import load_settings
+from tract_estimator.config.params_file import load_params
 from tract_estimator.replay import ReplaySettings, ReplaySummary, replay_offline
 from tract_estimator.replay.golden import read_expectation
 from tract_estimator.replay.live import LiveReplaySummary, replay_live

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from tract_estimator.io.bags import BagWriter, OfferedQos
-from tract_estimator.io.cdr import encode_engine_torque, encode_gear_state, encode_wheel_quad
-from tract_estimator.io.params_file import load_params
-from tract_estimator.io.topics import INPUT_TOPICS
+from tract_estimator.bag.mcap_bag import BagWriter, OfferedQos
+from tract_estimator.config.params_file import load_params
+from tract_estimator.messages.cdr import encode_engine_torque, encode_gear_state, encode_wheel_quad
+from tract_estimator.messages.topics import INPUT_TOPICS
 from tract_estimator.replay import ReplayLog, replay_offline
 from tract_estimator.replay.golden import read_expectation
 from tract_estimator.sim.scenarios import SCENARIOS

@@ -9,7 +9,7 @@ from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
-from tract_estimator.io.params_file import load_params
+from tract_estimator.config.params_file import load_params
 from tract_estimator.ros.conversions import (
     gear_sample,
     output_header,

@@ -9,7 +9,7 @@ import pytest
 from rclpy.parameter import Parameter
 from tract_estimator_msgs.msg import TorqueCap, TractionState, WheelLoads
 
-from tract_estimator.io.params_file import load_params
+from tract_estimator.config.params_file import load_params
 from tract_estimator.ros.node import TractEstimatorNode
 from tract_estimator.runtime import (
     Estimator,

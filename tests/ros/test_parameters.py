@@ -8,7 +8,7 @@ import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 
-from tract_estimator.io.parameter_schema import PHYSICS_PARAMETERS, ParameterSpec
+from tract_estimator.config.parameter_schema import PHYSICS_PARAMETERS, ParameterSpec
 from tract_estimator.ros.node import TractEstimatorNode
 from tract_estimator.ros.parameters import (
     ESTIMATOR_PARAMETERS,

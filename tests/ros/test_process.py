@@ -14,9 +14,9 @@ from pathlib import Path
 
 import pytest
 
+from tract_estimator.config.params_file import load_params
 from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.model import VehicleModel
-from tract_estimator.io.params_file import load_params
 
 from .harness import REPO_ROOT, RWD_CONFIG, Ros, assert_close, unique_domain_id
 

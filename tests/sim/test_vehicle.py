@@ -9,11 +9,11 @@ from pathlib import Path
 
 import pytest
 
+from tract_estimator.config.params_file import load_params
 from tract_estimator.core.limits import traction_limit
 from tract_estimator.core.loads import wheel_loads
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import Differential, TractionParams
-from tract_estimator.io.params_file import load_params
 from tract_estimator.sim import (
     SCENARIOS,
     FrictionProfile,

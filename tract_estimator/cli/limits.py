@@ -8,13 +8,13 @@ import sys
 from typing import TYPE_CHECKING
 
 from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.config.params_file import load_params
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.loads import WHEEL_NAMES
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT
 from tract_estimator.core.steady_state import SteadyStateLimits, steady_state_limits
 from tract_estimator.core.units import STANDARD_GRAVITY_MPS2, n_to_lbf
-from tract_estimator.io.params_file import load_params
 
 if TYPE_CHECKING:
     from tract_estimator.core.params import TractionParams

@@ -7,10 +7,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from tract_estimator.bag.errors import BagError
 from tract_estimator.cli.exit_codes import ExitCode
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.core.errors import ParameterError
-from tract_estimator.io.errors import BagError
 from tract_estimator.prototype.controllers import (
     BUILTIN_CONTROLLERS,
     ControllerFactory,

@@ -14,11 +14,12 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from tract_estimator.bag.errors import BagError
 from tract_estimator.cli.exit_codes import ExitCode
 from tract_estimator.cli.progress import ProgressBar
-from tract_estimator.io.errors import BagError, ParameterFileError
-from tract_estimator.io.estimator_settings import load_settings
-from tract_estimator.io.params_file import load_params
+from tract_estimator.config.errors import ParameterFileError
+from tract_estimator.config.estimator_settings import load_settings
+from tract_estimator.config.params_file import load_params
 from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
 from tract_estimator.replay.offline import ReplaySettings, replay_offline
 
@@ -92,8 +93,8 @@ def run(arguments: argparse.Namespace) -> int:
     try:
         if arguments.live:
             # rclpy loads only here: an offline replay needs no ROS.
+            from tract_estimator.player.process import NodeProcessError
             from tract_estimator.replay.live import LiveReplayError, LiveSettings, replay_live
-            from tract_estimator.ros.process import NodeProcessError
 
             try:
                 result = replay_live(

@@ -8,10 +8,11 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from tract_estimator.bag.errors import BagError
 from tract_estimator.cli.exit_codes import ExitCode
 from tract_estimator.cli.progress import ProgressBar
-from tract_estimator.io.errors import BagError, ParameterFileError
-from tract_estimator.io.params_file import load_params
+from tract_estimator.config.errors import ParameterFileError
+from tract_estimator.config.params_file import load_params
 from tract_estimator.replay.golden import expectation, write_expectation
 from tract_estimator.replay.offline import replay_offline
 from tract_estimator.sim.record import record_scenario

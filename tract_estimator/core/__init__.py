@@ -6,7 +6,8 @@ No ROS, no clocks, no logging: everything here can be imported and tested withou
 from __future__ import annotations
 
 from tract_estimator.core.batch import BatchEstimate, evaluate_batch
-from tract_estimator.core.cap import accel_mps2, drive_force_n, torque_cap_nm, traction_margin
+from tract_estimator.core.cap import torque_cap_nm, traction_margin
+from tract_estimator.core.drive import accel_mps2, drive_force_n
 from tract_estimator.core.driveline import (
     NEUTRAL,
     REVERSE,

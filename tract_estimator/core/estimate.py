@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from tract_estimator.core.cap import accel_mps2, drive_force_n, torque_cap_nm, traction_margin
+from tract_estimator.core.cap import torque_cap_nm, traction_margin
+from tract_estimator.core.drive import accel_mps2, drive_force_n
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.limits import TractionLimit, traction_limit
 from tract_estimator.core.loads import WheelLoads, wheel_loads

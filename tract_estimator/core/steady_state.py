@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from tract_estimator.core.cap import accel_mps2, torque_cap_nm
+from tract_estimator.core.cap import torque_cap_nm
+from tract_estimator.core.drive import accel_mps2
 from tract_estimator.core.limits import TractionLimit, traction_limit
 from tract_estimator.core.loads import WheelLoads, wheel_loads
 from tract_estimator.core.model import VehicleModel

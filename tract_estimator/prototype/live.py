@@ -9,9 +9,9 @@ the node's Estimator sees the same samples in the same order as the in-process o
 outputs are bitwise the same (they are compared at every instant, see :class:`ShadowedLink`).
 
 DDS does not order samples across topics, so the wheel speeds follow the torque and gear after
-``input_settle_s`` (:data:`~tract_estimator.ros.lockstep.INPUT_SETTLE_S`, 1 ms): that keeps the
+``input_settle_s`` (:data:`~tract_estimator.player.lockstep.INPUT_SETTLE_S`, 1 ms): that keeps the
 node from taking an instant's wheel speeds before its torque, which would answer with the
-previous torque (see :mod:`tract_estimator.ros.lockstep`, shared with ``tract replay --live``).
+previous torque (see :mod:`tract_estimator.player.lockstep`, shared with ``tract replay --live``).
 
 Inputs are best effort (sensor-data QoS, as the node subscribes them), so a sample can be lost
 while discovery settles: when no answer has come after ``resend_after_s``, the instant's inputs
@@ -19,7 +19,7 @@ are sent again (the same messages: the estimator's state does not change by a re
 ``reply_timeout_s`` without an answer, or if the node exits, :class:`LiveLoopError` says so,
 with the end of the node's output.
 
-The node runs in a :class:`~tract_estimator.ros.process.NodeProcess`, as for a live replay.
+The node runs in a :class:`~tract_estimator.player.process.NodeProcess`, as for a live replay.
 
 Nothing here sets ``ROS_DOMAIN_ID`` or ``ROS_AUTOMATIC_DISCOVERY_RANGE``: both processes take
 them from the environment.
@@ -32,16 +32,16 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
-from tract_estimator.prototype.controllers import EstimatorState, WheelQuad
-from tract_estimator.prototype.errors import LiveLoopError
-from tract_estimator.ros.lockstep import (
+from tract_estimator.player.lockstep import (
     INPUT_SETTLE_S,
     InputPacer,
     await_answer,
     time_msg,
     unmatched,
 )
-from tract_estimator.ros.process import NodeProcess, NodeProcessError
+from tract_estimator.player.process import NodeProcess, NodeProcessError
+from tract_estimator.prototype.controllers import EstimatorState, WheelQuad
+from tract_estimator.prototype.errors import LiveLoopError
 from tract_estimator.runtime import Status
 
 if TYPE_CHECKING:

@@ -27,7 +27,8 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING, Any
 
-from tract_estimator.core.cap import accel_mps2, torque_cap_nm
+from tract_estimator.core.cap import torque_cap_nm
+from tract_estimator.core.drive import accel_mps2
 from tract_estimator.core.limits import traction_limit
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.slip import drive_slip

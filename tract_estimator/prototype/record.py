@@ -23,15 +23,15 @@ import os
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from tract_estimator.io.bags import BagWriter, OfferedQos
-from tract_estimator.io.cdr import (
+from tract_estimator.bag.mcap_bag import BagWriter, OfferedQos
+from tract_estimator.messages.cdr import (
     encode_engine_torque,
     encode_gear_state,
     encode_torque_cap,
     encode_traction_state,
     encode_wheel_quad,
 )
-from tract_estimator.io.topics import (
+from tract_estimator.messages.topics import (
     ENGINE_TORQUE_TYPE,
     INPUT_TOPICS,
     OUTPUT_TOPICS,

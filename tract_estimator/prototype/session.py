@@ -9,8 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from tract_estimator.io.estimator_settings import settings_from_flat
-from tract_estimator.io.params_file import params_from_flat, read_parameter_file
+from tract_estimator.config.estimator_settings import settings_from_flat
+from tract_estimator.config.params_file import params_from_flat, read_parameter_file
 from tract_estimator.prototype.controllers import ControllerFactory, ControllerSettings
 from tract_estimator.prototype.loop import (
     ClosedLoopRun,

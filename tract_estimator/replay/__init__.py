@@ -10,7 +10,7 @@ from tract_estimator.replay.offline import (
     feed,
     replay_offline,
 )
-from tract_estimator.replay.topics import BagTopics, find_topics
+from tract_estimator.replay.topic_matching import BagTopics, find_topics
 
 __all__ = [
     'BagTopics',

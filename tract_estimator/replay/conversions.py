@@ -9,15 +9,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from tract_estimator.io.bags import MESSAGE_ENCODING, SCHEMA_ENCODING, BagChannel
-from tract_estimator.io.cdr import (
+from tract_estimator.bag.errors import BagError
+from tract_estimator.bag.mcap_bag import MESSAGE_ENCODING, SCHEMA_ENCODING, BagChannel
+from tract_estimator.messages.cdr import (
     decode_fixed,
     encode_torque_cap,
     encode_traction_state,
     encode_wheel_quad,
 )
-from tract_estimator.io.errors import BagError
-from tract_estimator.io.msgdefs import message_definition
+from tract_estimator.messages.definitions import message_definition
+from tract_estimator.messages.errors import MessageDefinitionError
 from tract_estimator.runtime import (
     EstimatorOutput,
     GearSample,
@@ -84,7 +85,7 @@ FIXED_LAYOUTS = {
     'tract_estimator_msgs/WheelLoads': 'wheel_quad',
     'tract_estimator_msgs/TractionState': 'traction_state',
 }
-"""Types :func:`tract_estimator.io.cdr.decode_fixed` reads, by short type name."""
+"""Types :func:`tract_estimator.messages.cdr.decode_fixed` reads, by short type name."""
 
 
 def fixed_layout(channel: BagChannel, short_type: str) -> str | None:
@@ -99,7 +100,7 @@ def fixed_layout(channel: BagChannel, short_type: str) -> str | None:
         return None
     try:
         definition = message_definition(short_type)
-    except BagError:
+    except MessageDefinitionError:
         return None
     return kind if channel.schema_data == definition.text.encode('utf-8') else None
 

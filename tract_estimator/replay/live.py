@@ -1,6 +1,6 @@
 """Live replay: a recorded bag played over DDS through the real node process, in lock-step.
 
-The node runs as its own process (:class:`tract_estimator.ros.process.NodeProcess`) with the
+The node runs as its own process (:class:`tract_estimator.player.process.NodeProcess`) with the
 parameter file, ``use_sim_time`` and the bag's namespace. A player node in this process
 publishes each input message's recorded CDR bytes, each preceded by ``/clock`` at the message's
 log time (as ``ros2 bag play --clock`` does), and after every ``wheel_speeds`` message waits
@@ -41,14 +41,10 @@ from tract_estimator_msgs.msg import (
     WheelSpeeds,
 )
 
-from tract_estimator.io.bags import BagReader, BagWriter, OfferedQos
-from tract_estimator.io.errors import BagError
-from tract_estimator.io.topics import OUTPUT_TOPICS, topic_name
-from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
-from tract_estimator.replay.conversions import InputMessage, header_stamp_ns, to_input
-from tract_estimator.replay.offline import BagCopier
-from tract_estimator.replay.topics import find_topics
-from tract_estimator.ros.lockstep import (
+from tract_estimator.bag.errors import BagError
+from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
+from tract_estimator.messages.topics import OUTPUT_TOPICS, topic_name
+from tract_estimator.player.lockstep import (
     INPUT_SETTLE_S,
     InputPacer,
     await_answer,
@@ -56,7 +52,11 @@ from tract_estimator.ros.lockstep import (
     time_msg,
     unmatched,
 )
-from tract_estimator.ros.process import NodeProcess
+from tract_estimator.player.process import NodeProcess
+from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
+from tract_estimator.replay.conversions import InputMessage, header_stamp_ns, to_input
+from tract_estimator.replay.offline import BagCopier
+from tract_estimator.replay.topic_matching import find_topics
 from tract_estimator.runtime import GearSample, InputName, TorqueSample
 
 DIAGNOSTICS_TOPIC = '/diagnostics'
@@ -96,7 +96,7 @@ class LiveSettings:
             first message [s]: matching is seen on each side separately, and a sample sent
             before the node's side has matched would be dropped.
         input_settle_s: Least time between a step's last torque or gear message and its
-            wheel speeds [s] (:data:`~tract_estimator.ros.lockstep.INPUT_SETTLE_S`): DDS does
+            wheel speeds [s] (:data:`~tract_estimator.player.lockstep.INPUT_SETTLE_S`): DDS does
             not order samples across topics; 0 for no pause.
         record_diagnostics: Also record the node's ``/diagnostics``, at the sim time of receipt.
         executor: The node's ``--executor``.

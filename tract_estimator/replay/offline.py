@@ -26,12 +26,12 @@ from typing import Any
 
 import numpy as np
 
+from tract_estimator.bag.errors import BagError
+from tract_estimator.bag.mcap_bag import BagMessage, BagReader, BagWriter, OfferedQos
 from tract_estimator.core.loads import WHEEL_NAMES
 from tract_estimator.core.params import TractionParams
-from tract_estimator.io.bags import BagMessage, BagReader, BagWriter, OfferedQos
-from tract_estimator.io.cdr import decode_fixed
-from tract_estimator.io.errors import BagError
-from tract_estimator.io.topics import OUTPUT_TOPICS, topic_name, type_short_name
+from tract_estimator.messages.cdr import decode_fixed
+from tract_estimator.messages.topics import OUTPUT_TOPICS, topic_name, type_short_name
 from tract_estimator.replay.analysis import (
     TRUTH_MATCH_TOLERANCE_NS,
     ReplayLog,
@@ -47,7 +47,7 @@ from tract_estimator.replay.conversions import (
     to_input,
     wheel_values,
 )
-from tract_estimator.replay.topics import find_topics
+from tract_estimator.replay.topic_matching import find_topics
 from tract_estimator.runtime import (
     Estimator,
     EstimatorOutput,

@@ -1,8 +1,8 @@
 """The node's ROS parameters: declaration with descriptors, reading, and validation.
 
-The physics parameters come from :data:`tract_estimator.io.parameter_schema.PHYSICS_PARAMETERS`
+The physics parameters come from :data:`tract_estimator.config.parameter_schema.PHYSICS_PARAMETERS`
 (the same table the YAML loader uses) and ``estimator.*`` from
-:data:`tract_estimator.io.estimator_settings.ESTIMATOR_PARAMETERS` (the table ``tract replay``
+:data:`tract_estimator.config.estimator_settings.ESTIMATOR_PARAMETERS` (the table ``tract replay``
 reads); the node adds ``diagnostics.*``.
 """
 
@@ -16,15 +16,15 @@ from typing import TYPE_CHECKING
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
-from tract_estimator.core.errors import ParameterError
-from tract_estimator.io.estimator_settings import ESTIMATOR_PARAMETERS, settings_from_flat
-from tract_estimator.io.parameter_schema import (
+from tract_estimator.config.estimator_settings import ESTIMATOR_PARAMETERS, settings_from_flat
+from tract_estimator.config.parameter_schema import (
     PHYSICS_GROUPS,
     PHYSICS_PARAMETERS,
     ParameterKind,
     ParameterSpec,
 )
-from tract_estimator.io.params_file import params_from_flat
+from tract_estimator.config.params_file import params_from_flat
+from tract_estimator.core.errors import ParameterError
 from tract_estimator.runtime import EstimatorSettings
 
 if TYPE_CHECKING:

@@ -14,15 +14,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from tract_estimator.io.bags import BagWriter, OfferedQos
-from tract_estimator.io.cdr import (
+from tract_estimator.bag.mcap_bag import BagWriter, OfferedQos
+from tract_estimator.config.params_file import load_params
+from tract_estimator.messages.cdr import (
     encode_engine_torque,
     encode_gear_state,
     encode_traction_state,
     encode_wheel_quad,
 )
-from tract_estimator.io.params_file import load_params
-from tract_estimator.io.topics import INPUT_TOPICS, TRUTH_TOPICS, topic_name
+from tract_estimator.messages.topics import INPUT_TOPICS, TRUTH_TOPICS, topic_name
 from tract_estimator.sim.scenarios import Scenario
 from tract_estimator.sim.vehicle import LongitudinalSimulator, SimSettings
 

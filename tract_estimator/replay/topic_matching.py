@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from tract_estimator.io.bags import BagChannel
-from tract_estimator.io.errors import BagError
-from tract_estimator.io.topics import INPUT_TOPICS, TRUTH_TOPICS, topic_name, type_short_name
+from tract_estimator.bag.errors import BagError
+from tract_estimator.bag.mcap_bag import BagChannel
+from tract_estimator.messages.topics import INPUT_TOPICS, TRUTH_TOPICS, topic_name, type_short_name
 
 
 @dataclass(frozen=True, slots=True)

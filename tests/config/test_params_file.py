@@ -6,9 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from tract_estimator.config.errors import ParameterFileError
+from tract_estimator.config.params_file import load_params, read_parameter_file
 from tract_estimator.core.params import Differential, Layout
-from tract_estimator.io.errors import ParameterFileError
-from tract_estimator.io.params_file import load_params, read_parameter_file
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / 'config'
 DEFAULT_TEXT = (CONFIG_DIR / 'default.yaml').read_text()

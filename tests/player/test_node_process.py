@@ -11,9 +11,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from tract_estimator_msgs.msg import TractionState
 
-from tract_estimator.ros.process import NodeProcess, NodeProcessError
-
-from .harness import RWD_CONFIG
+from tests.ros.harness import RWD_CONFIG
+from tract_estimator.player.process import NodeProcess, NodeProcessError
 
 
 def _spinner(executor: SingleThreadedExecutor) -> Callable[[float], None]:

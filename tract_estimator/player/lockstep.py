@@ -2,7 +2,7 @@
 
 ``tract replay --live`` (:mod:`tract_estimator.replay.live`) and ``tract prototype --live``
 (:mod:`tract_estimator.prototype.live`) both drive the node process
-(:class:`~tract_estimator.ros.process.NodeProcess`) one step at a time: publish ``/clock``, the
+(:class:`~tract_estimator.player.process.NodeProcess`) one step at a time: publish ``/clock``, the
 step's ``engine_torque`` and ``gear``, then its ``wheel_speeds``, and wait for the node's three
 outputs for that stamp before the next step, sending the step again when a best-effort sample
 seems lost. This module holds the pieces of that which are the same in both:
@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     from rclpy.publisher import Publisher
     from rclpy.subscription import Subscription
 
-    from tract_estimator.ros.process import NodeProcess
+    from tract_estimator.player.process import NodeProcess
 
 INPUT_SETTLE_S = 0.001
 """Least time between a step's last ``engine_torque``/``gear`` and its ``wheel_speeds`` [s].

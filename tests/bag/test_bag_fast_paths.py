@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from mcap.reader import make_reader
 
-from tract_estimator.io.bags import BagReader, BagWriter, OfferedQos
-from tract_estimator.io.cdr import encode_wheel_quad
-from tract_estimator.io.topics import INPUT_TOPICS
+from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
+from tract_estimator.messages.cdr import encode_wheel_quad
+from tract_estimator.messages.topics import INPUT_TOPICS
 
 
 class _McapWriter(BagWriter):

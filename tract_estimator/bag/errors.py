@@ -1,12 +1,6 @@
-"""Errors of the I/O layer."""
+"""Errors of the bag layer."""
 
 from __future__ import annotations
-
-from tract_estimator.core.errors import ParameterError
-
-
-class ParameterFileError(ParameterError):
-    """A parameter file that cannot be read, parsed, or holds invalid parameters."""
 
 
 class BagError(ValueError):
@@ -16,4 +10,3 @@ class BagError(ValueError):
     not decode, and message definitions missing from the installed interfaces. The message
     names the file (or type) and what is wrong with it.
     """
-

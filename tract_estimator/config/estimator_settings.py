@@ -12,10 +12,10 @@ from collections.abc import Mapping
 from dataclasses import fields
 from pathlib import Path
 
+from tract_estimator.config.errors import ParameterFileError
+from tract_estimator.config.parameter_schema import ParameterKind, ParameterSpec
+from tract_estimator.config.params_file import DEFAULT_NODE_NAME, read_parameter_file
 from tract_estimator.core.errors import ParameterError
-from tract_estimator.io.errors import ParameterFileError
-from tract_estimator.io.parameter_schema import ParameterKind, ParameterSpec
-from tract_estimator.io.params_file import DEFAULT_NODE_NAME, read_parameter_file
 from tract_estimator.runtime import EstimatorSettings
 
 ESTIMATOR_GROUP = 'estimator'

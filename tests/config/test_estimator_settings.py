@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from tract_estimator.core.errors import ParameterError
-from tract_estimator.io.errors import ParameterFileError
-from tract_estimator.io.estimator_settings import (
+from tract_estimator.config.errors import ParameterFileError
+from tract_estimator.config.estimator_settings import (
     ESTIMATOR_PARAMETERS,
     load_settings,
     settings_from_flat,
 )
+from tract_estimator.core.errors import ParameterError
 from tract_estimator.runtime import EstimatorSettings
 
 REPO = Path(__file__).resolve().parents[2]

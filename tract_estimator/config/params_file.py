@@ -18,6 +18,13 @@ from typing import cast
 
 import yaml
 
+from tract_estimator.config.errors import ParameterFileError
+from tract_estimator.config.parameter_schema import (
+    PHYSICS_GROUPS,
+    PHYSICS_PARAMETERS,
+    ParameterKind,
+    ParameterSpec,
+)
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.params import (
     AxleType,
@@ -27,13 +34,6 @@ from tract_estimator.core.params import (
     RoadParams,
     TractionParams,
     VehicleParams,
-)
-from tract_estimator.io.errors import ParameterFileError
-from tract_estimator.io.parameter_schema import (
-    PHYSICS_GROUPS,
-    PHYSICS_PARAMETERS,
-    ParameterKind,
-    ParameterSpec,
 )
 
 DEFAULT_NODE_NAME = 'tract_estimator'

@@ -37,8 +37,9 @@ from mcap.writer import CompressionType, IndexType, Writer
 from mcap_ros2.decoder import DecoderFactory
 
 from tract_estimator import __version__
-from tract_estimator.io.errors import BagError
-from tract_estimator.io.msgdefs import message_definition
+from tract_estimator.bag.errors import BagError
+from tract_estimator.messages.definitions import message_definition
+from tract_estimator.messages.errors import MessageDefinitionError
 
 PROFILE = 'ros2'
 MESSAGE_ENCODING = 'cdr'
@@ -184,7 +185,10 @@ class BagWriter:
 
         The schema text and type hash come from the installed interface files.
         """
-        definition = message_definition(type_name)
+        try:
+            definition = message_definition(type_name)
+        except MessageDefinitionError as err:
+            raise BagError(f'{self.path}: {err}') from err
         channel = BagChannel(
             topic=topic, type_name=definition.type_name, message_encoding=MESSAGE_ENCODING,
             schema_encoding=SCHEMA_ENCODING, schema_data=definition.text.encode('utf-8'),
@@ -218,7 +222,7 @@ class BagWriter:
         """Write one message; ``publish_time_ns`` defaults to the log time (as rosbag2 does).
 
         The bytes, message index and statistics are those of ``mcap.writer.Writer.add_message``
-        (sequence 0); ``tests/io/test_bags.py`` compares the two.
+        (sequence 0); ``tests/bag/test_bags.py`` compares the two.
         """
         publish = log_time_ns if publish_time_ns is None else publish_time_ns
         statistics = self._statistics

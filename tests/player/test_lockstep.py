@@ -8,9 +8,7 @@ from dataclasses import dataclass, field
 
 import pytest
 
-from tract_estimator.prototype.live import LiveLink, live_link
-from tract_estimator.replay.live import LiveSettings
-from tract_estimator.ros.lockstep import (
+from tract_estimator.player.lockstep import (
     INPUT_SETTLE_S,
     InputPacer,
     await_answer,
@@ -18,7 +16,9 @@ from tract_estimator.ros.lockstep import (
     time_msg,
     unmatched,
 )
-from tract_estimator.ros.process import NodeProcess
+from tract_estimator.player.process import NodeProcess
+from tract_estimator.prototype.live import LiveLink, live_link
+from tract_estimator.replay.live import LiveSettings
 
 
 @dataclass

@@ -8,10 +8,16 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 
-from tract_estimator.io.bags import PROFILE, BagReader, BagWriter, OfferedQos, offered_qos_yaml
-from tract_estimator.io.cdr import encode_engine_torque
-from tract_estimator.io.errors import BagError
-from tract_estimator.io.msgdefs import message_definition
+from tract_estimator.bag.errors import BagError
+from tract_estimator.bag.mcap_bag import (
+    PROFILE,
+    BagReader,
+    BagWriter,
+    OfferedQos,
+    offered_qos_yaml,
+)
+from tract_estimator.messages.cdr import encode_engine_torque
+from tract_estimator.messages.definitions import message_definition
 
 TORQUE = 'tract_estimator_msgs/msg/EngineTorque'
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from tract_estimator.io.errors import BagError
-from tract_estimator.io.msgdefs import DEFINITION_SEPARATOR, message_definition
-from tract_estimator.io.topics import INPUT_TOPICS, OUTPUT_TOPICS
+from tract_estimator.messages.definitions import DEFINITION_SEPARATOR, message_definition
+from tract_estimator.messages.errors import MessageDefinitionError
+from tract_estimator.messages.topics import INPUT_TOPICS, OUTPUT_TOPICS
 
 TYPES = sorted({*INPUT_TOPICS.values(), *OUTPUT_TOPICS.values()})
 
@@ -39,6 +39,6 @@ def test_short_and_full_names_agree() -> None:
 
 
 def test_unknown_type_names_the_search_path() -> None:
-    """A type that is not installed is a BagError naming what was searched."""
-    with pytest.raises(BagError, match=r'no Missing\.msg installed'):
+    """A type that is not installed is a MessageDefinitionError naming what was searched."""
+    with pytest.raises(MessageDefinitionError, match=r'no Missing\.msg installed'):
         message_definition('tract_estimator_msgs/msg/Missing')

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
-from tract_estimator.io.errors import BagError
+from tract_estimator.messages.errors import MessageDefinitionError
 
 DEFINITION_SEPARATOR = '=' * 80 + '\n'
 """The line rosbag2 writes before each dependency of a ``ros2msg`` schema."""
@@ -59,7 +59,7 @@ def _split_type(type_name: str) -> tuple[str, str]:
         return parts[0], parts[1]
     if len(parts) == 3 and parts[1] == 'msg':
         return parts[0], parts[2]
-    raise BagError(f'message type {type_name!r}: expected pkg/msg/Type or pkg/Type')
+    raise MessageDefinitionError(f'message type {type_name!r}: expected pkg/msg/Type or pkg/Type')
 
 
 def _interface_file(package: str, type_short: str, suffix: str) -> Path:
@@ -69,9 +69,10 @@ def _interface_file(package: str, type_short: str, suffix: str) -> Path:
         if candidate.is_file():
             return candidate
         searched.append(str(prefix))
-    raise BagError(f'message type {package}/msg/{type_short}: no {type_short}{suffix} installed '
-                   f'under share/{package}/msg/ of {", ".join(searched)} '
-                   '(source the ROS workspace that built it, or set AMENT_PREFIX_PATH)')
+    raise MessageDefinitionError(
+        f'message type {package}/msg/{type_short}: no {type_short}{suffix} installed under '
+        f'share/{package}/msg/ of {", ".join(searched)} (source the ROS workspace that built '
+        'it, or set AMENT_PREFIX_PATH)')
 
 
 def _dependencies(text: str, package: str) -> list[str]:
@@ -89,7 +90,7 @@ def message_definition(type_name: str) -> MessageDefinition:
     """The schema text and type hash of an installed message type, e.g. ``std_msgs/msg/Header``.
 
     Raises:
-        BagError: The type's ``.msg`` or ``.json`` is not installed.
+        MessageDefinitionError: The type's ``.msg`` or ``.json`` is not installed.
     """
     package, short = _split_type(type_name)
     full_name = f'{package}/msg/{short}'
@@ -114,6 +115,6 @@ def message_definition(type_name: str) -> MessageDefinition:
     hashes = {entry['type_name']: entry['hash_string']
               for entry in description.get('type_hashes', [])}
     if full_name not in hashes:
-        raise BagError(f'message type {full_name}: its {short}.json has no type_hashes entry '
-                       'for it')
+        raise MessageDefinitionError(
+            f'message type {full_name}: its {short}.json has no type_hashes entry for it')
     return MessageDefinition(type_name=full_name, text=text, type_hash=hashes[full_name])

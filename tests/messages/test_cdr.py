@@ -8,14 +8,14 @@ import pytest
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
-from tract_estimator.io.cdr import (
+from tract_estimator.messages.cdr import (
     encode_engine_torque,
     encode_gear_state,
     encode_torque_cap,
     encode_traction_state,
     encode_wheel_quad,
 )
-from tract_estimator.io.msgdefs import message_definition
+from tract_estimator.messages.definitions import message_definition
 
 STAMP_NS = 1_700_000_012_345_678_901
 

@@ -1,1 +1,0 @@
-"""Tests of tract_estimator.io."""
