@@ -9,13 +9,14 @@ from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from tract_estimator.messages.cdr import (
+    decode,
+    encode,
     encode_engine_torque,
     encode_gear_state,
-    encode_torque_cap,
-    encode_traction_state,
     encode_wheel_quad,
 )
 from tract_estimator.messages.definitions import message_definition
+from tract_estimator.messages.layouts import LAYOUTS
 
 STAMP_NS = 1_700_000_012_345_678_901
 
@@ -37,12 +38,14 @@ CASES = [
     ('tract_estimator_msgs/msg/WheelSpeeds',
      encode_wheel_quad(STAMP_NS, 'base', (1.0, 2.0, 3.0, 4.0)),
      {'front_left': 1.0, 'rear_right': 4.0}),
-    ('tract_estimator_msgs/msg/TorqueCap', encode_torque_cap(STAMP_NS, 'base', math.inf, True),
+    ('tract_estimator_msgs/msg/TorqueCap',
+     encode(LAYOUTS['tract_estimator_msgs/msg/TorqueCap'], STAMP_NS, 'base', (math.inf, True)),
      {'max_torque_nm': math.inf, 'active': True}),
-    ('tract_estimator_msgs/msg/TractionState', encode_traction_state(
-        STAMP_NS, 'base', drive_force_n=1.0, traction_limit_n=2.0, margin=0.5, speed_mps=3.0,
-        accel_mps2=4.0, friction_coefficient=0.8, slip_ratio=(0.1, 0.2, 0.3, 0.4), status=2),
-     {'drive_force_n': 1.0, 'friction_coefficient': 0.8, 'status': 2}),
+    ('tract_estimator_msgs/msg/TractionState',
+     encode(LAYOUTS['tract_estimator_msgs/msg/TractionState'], STAMP_NS, 'base',
+            (1.0, 2.0, 0.5, 3.0, 4.0, 0.8, 0.1, 0.2, 0.3, 0.4, 2)),
+     {'drive_force_n': 1.0, 'margin': 0.5, 'friction_coefficient': 0.8,
+      'slip_ratio': [0.1, 0.2, 0.3, 0.4], 'status': 2}),
 ]
 
 
@@ -56,7 +59,8 @@ def test_mcap_ros2_decodes_what_we_encode(type_name: str, data: bytes,
     assert message.header.stamp.nanosec == STAMP_NS % 10**9
     assert message.header.frame_id == 'base'
     for name, value in fields.items():
-        assert getattr(message, name) == value
+        assert list(getattr(message, name)) == value if isinstance(value, list) else (
+            getattr(message, name) == value)
 
 
 @pytest.mark.parametrize(('type_name', 'data', 'fields'), CASES,
@@ -70,7 +74,28 @@ def test_rclpy_deserialises_what_we_encode(type_name: str, data: bytes,
     message = serialization.deserialize_message(data, message_type)
     assert message.header.stamp.nanosec == STAMP_NS % 10**9
     for name, value in fields.items():
-        assert getattr(message, name) == value
+        assert list(getattr(message, name)) == value if isinstance(value, list) else (
+            getattr(message, name) == value)
+
+
+@pytest.mark.parametrize(('type_name', 'data', 'fields'), CASES,
+                         ids=[case[0].rsplit('/', 1)[1] for case in CASES])
+@pytest.mark.parametrize('frame_id', ['', 'b', 'base_link', 'frame_of_seven_'])
+def test_decode_reads_back_what_encode_wrote(type_name: str, data: bytes,
+                                             fields: dict[str, object], frame_id: str) -> None:
+    """Decoding inverts encoding for any frame id length (every padding case)."""
+    layout = LAYOUTS[type_name]
+    original = decode(layout, data)
+    assert original is not None
+    header, values = original
+    again = encode(layout, header.stamp_ns, frame_id, values)
+    decoded = decode(layout, again)
+    assert decoded is not None
+    assert decoded[0].frame_id == frame_id
+    assert decoded[0].stamp_ns == STAMP_NS
+    assert decoded[1] == values
+    assert decode(layout, again + b'\x00') is None
+    assert decode(layout, again[:-1]) is None
 
 
 def test_padding_is_zero() -> None:

@@ -30,7 +30,8 @@ RWD = (False, False, True, True)
 def _inputs(*, driver_nm: float = 200.0, cap_nm: float = 100.0, slip: float = 0.0,
             status: Status = Status.OK, period_s: float = 0.01) -> ControlInput:
     state = EstimatorState(
-        status=status, torque_cap_nm=cap_nm, cap_active=driver_nm > cap_nm, drive_force_n=0.0,
+        stamp_ns=1_000_000_000, engine_torque_nm=driver_nm, gear=1, status=status,
+        torque_cap_nm=cap_nm, cap_active=driver_nm > cap_nm, drive_force_n=0.0,
         traction_limit_n=4000.0, margin=0.0, speed_mps=5.0, accel_mps2=0.0,
         friction_coefficient=0.5, slip_ratio=(0.0, 0.0, slip, 0.5 * slip),
         wheel_loads_n=(4000.0, 4000.0, 4000.0, 4000.0))

@@ -10,16 +10,15 @@ from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
 from tract_estimator.config.params_file import load_params
+from tract_estimator.messages.layouts import time_ns
+from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.ros.conversions import (
     gear_sample,
-    output_header,
+    output_messages,
+    record_from_messages,
     sample_stamp_ns,
-    stamp_ns,
     time_msg,
-    torque_cap_msg,
     torque_sample,
-    traction_state_msg,
-    wheel_loads_msg,
     wheel_speed_sample,
 )
 from tract_estimator.runtime import (
@@ -37,7 +36,7 @@ from .harness import RWD_CONFIG
                          [0, 1, 999_999_999, 1_000_000_000, 1_723_456_789_012_345_678])
 def test_stamp_round_trip(nanoseconds: int) -> None:
     """Integer nanoseconds survive builtin_interfaces/Time both ways."""
-    assert stamp_ns(time_msg(nanoseconds)) == nanoseconds
+    assert time_ns(time_msg(nanoseconds)) == nanoseconds
 
 
 def test_zero_stamp_takes_the_receipt_time() -> None:
@@ -58,20 +57,33 @@ def test_input_messages_become_samples() -> None:
                                                              (1.0, 2.0, 3.0, 4.0))
 
 
-def test_outputs_carry_the_estimate_and_infinite_neutral_cap() -> None:
-    """Output messages copy the estimate field by field; neutral publishes an inf cap."""
+def test_outputs_carry_the_record_and_infinite_neutral_cap() -> None:
+    """Output messages copy the record field by field; neutral publishes an inf cap."""
     estimator = Estimator(load_params(RWD_CONFIG))
     estimator.on_engine_torque(TorqueSample(10, 80.0))
     estimator.on_gear(GearSample(10, 0))
     output = estimator.on_wheel_speeds(WheelSpeedSample(10, (20.0, 20.0, 20.0, 20.0)))
-    header = output_header(output, 'odom')
-    assert (stamp_ns(header.stamp), header.frame_id) == (10, 'odom')
-    loads = wheel_loads_msg(output, header)
-    assert loads.rear_right == output.estimate.loads.rear_right_n
-    state = traction_state_msg(output, header)
+    record = output.record
+    messages = output_messages(record, 'odom')
+    assert [topic for topic, _ in messages] == list(OUTPUTS)
+    by_topic = {topic.topic: message for topic, message in messages}
+    for message in by_topic.values():
+        assert (time_ns(message.header.stamp), message.header.frame_id) == (10, 'odom')
+    assert by_topic['wheel_loads'].rear_right == output.estimate.loads.rear_right_n
+    state = by_topic['traction_state']
     assert state.status == Status.OK
     assert state.drive_force_n == 0.0
     assert list(state.slip_ratio) == list(output.estimate.slip_ratio)
-    cap = torque_cap_msg(output, header)
+    cap = by_topic['torque_cap']
     assert math.isinf(cap.max_torque_nm)
     assert not cap.active
+
+
+def test_messages_give_back_the_record() -> None:
+    """A record turned into messages and back is the same record, bit for bit."""
+    estimator = Estimator(load_params(RWD_CONFIG))
+    estimator.on_engine_torque(TorqueSample(10, 250.0))
+    estimator.on_gear(GearSample(10, 1))
+    record = estimator.on_wheel_speeds(WheelSpeedSample(10, (5.0, 5.0, 9.0, 7.0))).record
+    messages = {topic.topic: message for topic, message in output_messages(record, 'b')}
+    assert record_from_messages(messages, engine_torque_nm=250.0, gear=1) == record

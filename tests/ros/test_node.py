@@ -66,13 +66,13 @@ def assert_matches(outputs: tuple[WheelLoads, TractionState, TorqueCap],
                            (state.margin, estimate.margin),
                            (state.speed_mps, estimate.speed_mps),
                            (state.accel_mps2, estimate.accel_mps2),
-                           (state.friction_coefficient, expected.friction_coefficient),
-                           (cap.max_torque_nm, expected.torque_cap_nm)):
+                           (state.friction_coefficient, expected.record.friction_coefficient),
+                           (cap.max_torque_nm, expected.record.torque_cap_nm)):
         assert_close(actual, wanted)
     for actual, wanted in zip(state.slip_ratio, estimate.slip_ratio, strict=True):
         assert_close(float(actual), wanted)
     assert state.status == expected.status
-    assert cap.active == expected.cap_active
+    assert cap.active == expected.record.cap_active
 
 
 def test_rwd_outputs_equal_the_estimator(ros: Ros) -> None:

@@ -37,9 +37,9 @@ def test_stale_before_all_inputs() -> None:
     estimator = Estimator(gillespie_rwd(), EstimatorSettings(fallback_torque_cap_nm=12.0))
     output = estimator.on_wheel_speeds(WheelSpeedSample(0, ROLLING))
     assert output.status is Status.STALE
-    assert output.torque_cap_nm == 12.0
+    assert output.record.torque_cap_nm == 12.0
     assert any('engine_torque: none received yet' in reason for reason in output.reasons)
-    assert output.gear == 0 and output.engine_torque_nm == 0.0
+    assert output.record.gear == 0 and output.record.engine_torque_nm == 0.0
 
 
 def test_ok_output_is_the_core_evaluation() -> None:
@@ -50,8 +50,8 @@ def test_ok_output_is_the_core_evaluation() -> None:
                         wheel_speeds_radps=ROLLING)
     assert output.status is Status.OK and output.reasons == ()
     assert output.estimate == expected
-    assert output.torque_cap_nm == expected.torque_cap_nm
-    assert output.cap_active is (expected.torque_cap_nm < 150.0)
+    assert output.record.torque_cap_nm == expected.torque_cap_nm
+    assert output.record.cap_active is (expected.torque_cap_nm < 150.0)
 
 
 def test_timeout_makes_output_stale() -> None:
@@ -62,7 +62,7 @@ def test_timeout_makes_output_stale() -> None:
     assert fresh.status is Status.OK
     old = estimator.on_wheel_speeds(WheelSpeedSample(SECOND_NS // 5 + 1, ROLLING))
     assert old.status is Status.STALE
-    assert old.torque_cap_nm == 5.0
+    assert old.record.torque_cap_nm == 5.0
     assert old.reasons[0].startswith('engine_torque: 0.200 s old, timeout 0.2 s')
 
 
@@ -73,11 +73,11 @@ def test_rejected_torque_keeps_last_good(bad: float) -> None:
     assert not estimator.on_engine_torque(TorqueSample(1, bad))
     output = estimator.on_wheel_speeds(WheelSpeedSample(2, ROLLING))
     assert output.status is Status.INVALID
-    assert output.engine_torque_nm == 150.0
+    assert output.record.engine_torque_nm == 150.0
     stats = estimator.stats[InputName.ENGINE_TORQUE]
     assert stats.rejected == 1 and stats.received == 2
     assert 'torque_nm' in output.reasons[0]
-    assert math.isfinite(output.torque_cap_nm)
+    assert math.isfinite(output.record.torque_cap_nm)
 
 
 def test_unknown_gear_is_invalid_then_recovers() -> None:
@@ -85,7 +85,7 @@ def test_unknown_gear_is_invalid_then_recovers() -> None:
     estimator = _ready()
     assert not estimator.on_gear(GearSample(1, 7))
     output = estimator.on_wheel_speeds(WheelSpeedSample(2, ROLLING))
-    assert output.status is Status.INVALID and output.gear == 2
+    assert output.status is Status.INVALID and output.record.gear == 2
     assert 'gear = 7: must be -1 (reverse), 0 (neutral) or 1..5' in output.reasons[0]
     assert estimator.on_gear(GearSample(3, 3))
     assert estimator.on_wheel_speeds(WheelSpeedSample(4, ROLLING)).status is Status.OK
@@ -108,14 +108,14 @@ def test_neutral_and_reverse() -> None:
     estimator.on_gear(GearSample(1, 0))
     neutral = estimator.on_wheel_speeds(WheelSpeedSample(2, ROLLING))
     assert neutral.estimate.drive_force_n == 0.0 and neutral.estimate.margin == 1.0
-    assert neutral.torque_cap_nm == math.inf and not neutral.cap_active
+    assert neutral.record.torque_cap_nm == math.inf and not neutral.record.cap_active
     estimator.on_gear(GearSample(3, -1))
     reverse = estimator.on_wheel_speeds(WheelSpeedSample(4, (0.0, 0.0, 0.0, 0.0)))
     assert reverse.estimate.drive_force_n < 0.0 and reverse.estimate.limit.force_n < 0.0
     drivetrain = estimator.params.drivetrain
     ratio = drivetrain.reverse_ratio * drivetrain.final_drive_ratio
     assert_allclose(estimator.model.gear(-1).overall_ratio, -ratio)
-    assert reverse.torque_cap_nm > 0.0
+    assert reverse.record.torque_cap_nm > 0.0
 
 
 def test_reconfigure_applies_new_friction() -> None:
@@ -125,7 +125,7 @@ def test_reconfigure_applies_new_friction() -> None:
     estimator.reconfigure(gillespie_rwd().with_friction(0.31))
     after = estimator.on_wheel_speeds(WheelSpeedSample(2, ROLLING))
     assert after.status is Status.OK
-    assert after.friction_coefficient == 0.31
+    assert after.record.friction_coefficient == 0.31
     assert after.estimate.limit.force_n < 0.6 * before.estimate.limit.force_n
 
 
@@ -146,6 +146,6 @@ def test_reconfigure_drops_a_gear_that_no_longer_exists() -> None:
     estimator.reconfigure(fewer)
     output = estimator.on_wheel_speeds(WheelSpeedSample(2, ROLLING))
     assert output.status is Status.STALE
-    assert output.gear == 0
+    assert output.record.gear == 0
     assert any('gear = 5: must be -1 (reverse), 0 (neutral) or 1..2 (not in the new '
                'configuration)' in reason for reason in output.reasons)

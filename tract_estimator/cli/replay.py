@@ -20,8 +20,9 @@ from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
-from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
 from tract_estimator.replay.offline import ReplaySettings, replay_offline
+from tract_estimator.replay.summary import ReplaySummary
+from tract_estimator.replay.tables import ReplayLog
 
 
 def register(subparsers: Any) -> None:

@@ -1,14 +1,16 @@
-"""CDR encoding of the package's messages, without rclpy, byte for byte what rmw produces.
+"""CDR encoding and decoding of the package's messages, without rclpy, byte for byte as rmw.
 
 Little-endian CDR with the 4-byte encapsulation header ``00 01 00 00``; each primitive aligned
 to its size counted from the end of that header; padding bytes are zero, so the same values
-always give the same bytes. Decoding is left to ``mcap_ros2`` (any schema of the right shape
-decodes, whoever wrote it); encoding lives here because the simulator and the replay write
-millions of these and a fixed layout needs no schema parsing.
+always give the same bytes. Every message of ``tract_estimator_msgs`` is a header followed by
+fixed-size fields (:mod:`tract_estimator.messages.layouts`), so one precompiled struct per type
+and frame id encodes it whole, and :func:`decode` reads exactly that layout back. Messages of
+any other shape (another writer's schema) are left to ``mcap_ros2``.
 
-The per-message encoders pack each message with one precompiled struct per type and frame id
-(the same bytes as :class:`CdrWriter`, which stays the reference and the general writer), and
-:func:`decode_fixed` reads those exact layouts back for the replay's hot path.
+Values are flat tuples in layout order, a fixed-size array contributing each element: a
+``TractionState`` is ``(drive_force_n, traction_limit_n, margin, speed_mps, accel_mps2,
+friction_coefficient, slip fl, fr, rl, rr, status)``. ``tests/messages/test_cdr.py`` checks the
+bytes against rclpy's serialisation and ``mcap_ros2``'s decoder.
 """
 
 from __future__ import annotations
@@ -18,130 +20,23 @@ import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-_ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
+from tract_estimator.messages.topics import ENGINE_TORQUE_TYPE, GEAR_STATE_TYPE, WHEEL_SPEEDS_TYPE
+
+ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+"""CDR encapsulation header: little-endian plain CDR."""
 _NS_PER_S = 1_000_000_000
 _HEADER_FIXED_SIZE = 12
 """``int32 sec``, ``uint32 nanosec`` and the frame id's ``uint32`` length [bytes]."""
+_HEAD = struct.Struct('<4siII')
 
-
-class CdrWriter:
-    """Appends CDR primitives to a buffer, aligning each to its size."""
-
-    __slots__ = ('_buffer',)
-
-    def __init__(self) -> None:
-        """Start a message: the encapsulation header only."""
-        self._buffer = bytearray(_ENCAPSULATION_LE)
-
-    def _align(self, size: int) -> None:
-        offset = (len(self._buffer) - len(_ENCAPSULATION_LE)) % size
-        if offset:
-            self._buffer.extend(b'\x00' * (size - offset))
-
-    def int8(self, value: int) -> None:
-        """Append a signed byte."""
-        self._buffer.extend(struct.pack('<b', value))
-
-    def uint8(self, value: int) -> None:
-        """Append an unsigned byte (also ``bool``)."""
-        self._buffer.extend(struct.pack('<B', value))
-
-    def int32(self, value: int) -> None:
-        """Append a signed 32-bit integer."""
-        self._align(4)
-        self._buffer.extend(struct.pack('<i', value))
-
-    def uint32(self, value: int) -> None:
-        """Append an unsigned 32-bit integer."""
-        self._align(4)
-        self._buffer.extend(struct.pack('<I', value))
-
-    def float64s(self, values: Sequence[float]) -> None:
-        """Append consecutive float64 values (fields, or a fixed-size array)."""
-        self._align(8)
-        self._buffer.extend(struct.pack(f'<{len(values)}d', *values))
-
-    def string(self, value: str) -> None:
-        """Append a string: uint32 length including the terminating NUL, bytes, NUL."""
-        encoded = value.encode('utf-8')
-        self.uint32(len(encoded) + 1)
-        self._buffer.extend(encoded)
-        self._buffer.append(0)
-
-    def header(self, stamp_ns: int, frame_id: str) -> None:
-        """Append a ``std_msgs/Header`` from a stamp in integer nanoseconds."""
-        sec, nanosec = divmod(stamp_ns, _NS_PER_S)
-        self.int32(sec)
-        self.uint32(nanosec)
-        self.string(frame_id)
-
-    def bytes(self) -> bytes:
-        """The encoded message."""
-        return bytes(self._buffer)
-
-
-def _aligned_after_header(frame_id_size: int, align: int) -> str:
-    """Padding after a header whose frame id is ``frame_id_size`` bytes (with its NUL)."""
-    return f'{-(_HEADER_FIXED_SIZE + frame_id_size) % align}x' if align > 1 else ''
-
-
-@functools.lru_cache(maxsize=256)
-def _layout(body: str, align: int, frame_id: str) -> tuple[struct.Struct, bytes]:
-    """The whole-message struct of a fixed-layout type with this frame id, and its bytes.
-
-    Same bytes as :class:`CdrWriter`: header ``int32 sec, uint32 nanosec, uint32 length``, the
-    frame id and its NUL, zero padding to ``align`` (the body's first primitive), the body.
-    """
-    encoded = frame_id.encode('utf-8')
-    size = len(encoded) + 1
-    pattern = f'<4siII{size}s{_aligned_after_header(size, align)}{body}'
-    return struct.Struct(pattern), encoded
-
-
-def _pack(body: str, align: int, stamp_ns: int, frame_id: str, *values: float | int) -> bytes:
-    layout, encoded = _layout(body, align, frame_id)
-    sec, nanosec = divmod(stamp_ns, _NS_PER_S)
-    return layout.pack(_ENCAPSULATION_LE, sec, nanosec, len(encoded) + 1, encoded, *values)
-
-
-def encode_engine_torque(stamp_ns: int, frame_id: str, torque_nm: float) -> bytes:
-    """``EngineTorque``: header and transmission-input torque [N m]."""
-    return _pack('d', 8, stamp_ns, frame_id, torque_nm)
-
-
-def encode_gear_state(stamp_ns: int, frame_id: str, gear: int) -> bytes:
-    """``GearState``: header and gear index (1..N, 0 neutral, -1 reverse)."""
-    return _pack('b', 1, stamp_ns, frame_id, gear)
-
-
-def encode_wheel_quad(stamp_ns: int, frame_id: str,
-                      values: tuple[float, float, float, float]) -> bytes:
-    """``WheelSpeeds`` [rad/s] or ``WheelLoads`` [N]: header and four wheel values.
-
-    Both types have the same layout; ``values`` are front_left, front_right, rear_left,
-    rear_right.
-    """
-    return _pack('4d', 8, stamp_ns, frame_id, *values)
-
-
-def encode_traction_state(stamp_ns: int, frame_id: str, *, drive_force_n: float,
-                          traction_limit_n: float, margin: float, speed_mps: float,
-                          accel_mps2: float, friction_coefficient: float,
-                          slip_ratio: tuple[float, float, float, float], status: int) -> bytes:
-    """``TractionState``; see the message for each field's meaning and unit."""
-    return _pack('10dB', 8, stamp_ns, frame_id, drive_force_n, traction_limit_n, margin,
-                 speed_mps, accel_mps2, friction_coefficient, *slip_ratio, status)
-
-
-def encode_torque_cap(stamp_ns: int, frame_id: str, max_torque_nm: float,
-                      active: bool) -> bytes:
-    """``TorqueCap``: header, cap [N m] and whether the measured torque exceeds it."""
-    return _pack('dB', 8, stamp_ns, frame_id, max_torque_nm, 1 if active else 0)
+Value = float | int | bool
+"""One primitive value of a message."""
 
 
 @dataclass(frozen=True, slots=True)
 class DecodedHeader:
-    """The header of a message decoded by :func:`decode_fixed`.
+    """The header of a message decoded by :func:`decode`.
 
     Attributes:
         stamp_ns: Header stamp [ns] (``sec * 1e9 + nanosec``).
@@ -152,42 +47,109 @@ class DecodedHeader:
     frame_id: str
 
 
-_BODIES = {'engine_torque': ('d', 8), 'gear_state': ('b', 1), 'wheel_quad': ('4d', 8),
-           'traction_state': ('10dB', 8), 'torque_cap': ('dB', 8)}
-"""Body struct and alignment of each fixed-layout type, as the encoders above write them."""
-_HEAD = struct.Struct('<4siII')
+def _body_pattern(layout: MessageLayout, offset: int) -> str:
+    """Struct codes of the fields, with the zero padding CDR puts before each.
+
+    ``offset`` is where the body starts, counted from the end of the encapsulation header.
+    """
+    pattern = []
+    for field in layout.fields:
+        size = field.primitive.size
+        padding = -offset % size
+        if padding:
+            pattern.append(f'{padding}x')
+            offset += padding
+        pattern.append(f'{field.count}{field.primitive.struct_code}')
+        offset += size * field.count
+    return ''.join(pattern)
 
 
-def decode_fixed(kind: str, data: bytes) -> tuple[DecodedHeader, tuple[float | int, ...]] | None:
-    """Header and body values of a message of one of our fixed layouts, or None.
+@functools.lru_cache(maxsize=256)
+def _message_struct(layout: MessageLayout, frame_id: str) -> tuple[struct.Struct, bytes]:
+    """The whole-message struct of ``layout`` with this frame id, and the frame id's bytes.
 
-    ``kind`` is one of ``engine_torque``, ``gear_state``, ``wheel_quad`` (WheelSpeeds and
-    WheelLoads), ``traction_state``, ``torque_cap``. Only the exact little-endian layout the
-    encoders write is accepted: None for anything else (another encapsulation, a length that
-    does not match, a frame id without its NUL or not UTF-8), so that the caller can hand such
-    bytes to a general decoder and keep its behaviour.
+    Header ``int32 sec, uint32 nanosec, uint32 length``, the frame id and its NUL, then the
+    fields with their padding.
+    """
+    encoded = frame_id.encode('utf-8')
+    size = len(encoded) + 1
+    body = _body_pattern(layout, _HEADER_FIXED_SIZE + size)
+    return struct.Struct(f'<4siII{size}s{body}'), encoded
+
+
+@functools.lru_cache(maxsize=64)
+def _body_struct(layout: MessageLayout, frame_id_size: int) -> tuple[struct.Struct, int]:
+    """The body struct after a frame id of ``frame_id_size`` bytes (NUL included).
+
+    Also where the body starts in the message [bytes from the start of the data].
+    """
+    start = _HEAD.size + frame_id_size
+    body = _body_pattern(layout, _HEADER_FIXED_SIZE + frame_id_size)
+    return struct.Struct(f'<{body}'), start
+
+
+def split_stamp(stamp_ns: int) -> tuple[int, int]:
+    """A stamp in integer nanoseconds as ``builtin_interfaces/Time`` ``(sec, nanosec)``."""
+    return divmod(stamp_ns, _NS_PER_S)
+
+
+def encode(layout: MessageLayout, stamp_ns: int, frame_id: str,
+           values: Sequence[Value]) -> bytes:
+    """One message of ``layout``: header from ``stamp_ns`` [ns] and ``frame_id``, then values.
+
+    Args:
+        layout: The message type.
+        stamp_ns: Header stamp [ns].
+        frame_id: Header frame id.
+        values: The field values, flat, in layout order.
+    """
+    packer, encoded = _message_struct(layout, frame_id)
+    sec, nanosec = split_stamp(stamp_ns)
+    return packer.pack(ENCAPSULATION_LE, sec, nanosec, len(encoded) + 1, encoded, *values)
+
+
+def decode(layout: MessageLayout, data: bytes) -> tuple[DecodedHeader, tuple[Value, ...]] | None:
+    """Header and flat field values of a message of ``layout``, or None.
+
+    Only the exact little-endian layout :func:`encode` writes is accepted: None for anything
+    else (another encapsulation, a length that does not match, a frame id without its NUL or
+    not UTF-8), so that the caller can hand such bytes to a general decoder and keep its
+    behaviour.
     """
     if len(data) < _HEAD.size:
         return None
     encapsulation, sec, nanosec, size = _HEAD.unpack_from(data)
-    if encapsulation != _ENCAPSULATION_LE or size < 1:
+    if encapsulation != ENCAPSULATION_LE or size < 1:
         return None
-    body, align = _BODIES[kind]
     end = _HEAD.size + size
     if end > len(data) or data[end - 1] != 0:
         return None
-    start = end + (-(_HEADER_FIXED_SIZE + size) % align)
-    layout = _body_struct(body)
-    if len(data) != start + layout.size:
+    body, start = _body_struct(layout, size)
+    if len(data) != start + body.size:
         return None
     try:
         frame_id = data[_HEAD.size:end - 1].decode('utf-8')
     except UnicodeDecodeError:
         return None
     return (DecodedHeader(stamp_ns=sec * _NS_PER_S + nanosec, frame_id=frame_id),
-            layout.unpack_from(data, start))
+            body.unpack_from(data, start))
 
 
-@functools.lru_cache(maxsize=8)
-def _body_struct(body: str) -> struct.Struct:
-    return struct.Struct(f'<{body}')
+def encode_engine_torque(stamp_ns: int, frame_id: str, torque_nm: float) -> bytes:
+    """``EngineTorque``: header and transmission-input torque [N m]."""
+    return encode(LAYOUTS[ENGINE_TORQUE_TYPE], stamp_ns, frame_id, (torque_nm,))
+
+
+def encode_gear_state(stamp_ns: int, frame_id: str, gear: int) -> bytes:
+    """``GearState``: header and gear index (1..N, 0 neutral, -1 reverse)."""
+    return encode(LAYOUTS[GEAR_STATE_TYPE], stamp_ns, frame_id, (gear,))
+
+
+def encode_wheel_quad(stamp_ns: int, frame_id: str,
+                      values: tuple[float, float, float, float]) -> bytes:
+    """``WheelSpeeds`` [rad/s] or ``WheelLoads`` [N]: header and four wheel values.
+
+    Both types have the same layout; ``values`` are front_left, front_right, rear_left,
+    rear_right.
+    """
+    return encode(LAYOUTS[WHEEL_SPEEDS_TYPE], stamp_ns, frame_id, values)

@@ -22,65 +22,19 @@ import sys
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 from tract_estimator.core.params import check_non_negative
 from tract_estimator.core.slip import drive_slip
 from tract_estimator.prototype.errors import ControllerLoadError, ControllerSettingsError
-from tract_estimator.runtime import Status
+from tract_estimator.runtime import OutputRecord, WheelQuad
 
-if TYPE_CHECKING:
-    from tract_estimator.runtime import EstimatorOutput
-
-WheelQuad = tuple[float, float, float, float]
-"""Four per-wheel values: front_left, front_right, rear_left, rear_right."""
-
-
-@dataclass(frozen=True, slots=True)
-class EstimatorState:
-    """The estimator's outputs for one wheel-speed sample, as a controller sees them.
-
-    Live, these are the fields of the node's TractionState, TorqueCap and WheelLoads messages;
-    in process, the same values from :class:`~tract_estimator.runtime.EstimatorOutput`.
-
-    Attributes:
-        status: OK, STALE or INVALID.
-        torque_cap_nm: Published cap [N m]: the largest transmission-input torque within the
-            traction limit in the engaged gear; ``estimator.fallback_torque_cap_nm`` while
-            STALE; ``inf`` in neutral.
-        cap_active: Whether the torque the estimator last saw exceeded the cap.
-        drive_force_n: Ground force the last torque puts on the road if the tires grip [N].
-        traction_limit_n: Largest tractive force the driven wheels can transmit now [N].
-        margin: ``1 - drive_force_n / traction_limit_n``; negative beyond the limit.
-        speed_mps: Vehicle speed estimate [m/s].
-        accel_mps2: Acceleration used for load transfer [m/s^2].
-        friction_coefficient: The mu the estimator believes.
-        slip_ratio: Slip ratio of each wheel against the speed estimate.
-        wheel_loads_n: Expected tire normal loads [N].
-    """
-
-    status: Status
-    torque_cap_nm: float
-    cap_active: bool
-    drive_force_n: float
-    traction_limit_n: float
-    margin: float
-    speed_mps: float
-    accel_mps2: float
-    friction_coefficient: float
-    slip_ratio: WheelQuad
-    wheel_loads_n: WheelQuad
-
-    @classmethod
-    def from_output(cls, output: EstimatorOutput) -> EstimatorState:
-        """The view of an in-process estimator output."""
-        estimate = output.estimate
-        return cls(status=output.status, torque_cap_nm=output.torque_cap_nm,
-                   cap_active=output.cap_active, drive_force_n=estimate.drive_force_n,
-                   traction_limit_n=estimate.limit.force_n, margin=estimate.margin,
-                   speed_mps=estimate.speed_mps, accel_mps2=estimate.accel_mps2,
-                   friction_coefficient=output.friction_coefficient,
-                   slip_ratio=estimate.slip_ratio, wheel_loads_n=estimate.loads.as_tuple())
+EstimatorState = OutputRecord
+"""The estimator's outputs for one wheel-speed sample, as a controller sees them: the
+:class:`~tract_estimator.runtime.outputs.OutputRecord` the node publishes (live, decoded from its
+TorqueCap, TractionState and WheelLoads messages; in process, the Estimator's own record).
+``torque_cap_nm`` is the largest transmission-input torque within the traction limit in the
+engaged gear, ``estimator.fallback_torque_cap_nm`` while STALE and ``inf`` in neutral."""
 
 
 @dataclass(frozen=True, slots=True)

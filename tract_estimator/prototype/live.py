@@ -42,7 +42,7 @@ from tract_estimator.player.lockstep import (
 from tract_estimator.player.process import NodeProcess, NodeProcessError
 from tract_estimator.prototype.controllers import EstimatorState, WheelQuad
 from tract_estimator.prototype.errors import LiveLoopError
-from tract_estimator.runtime import Status
+from tract_estimator.ros.conversions import record_from_messages
 
 if TYPE_CHECKING:
     from rclpy.executors import SingleThreadedExecutor
@@ -109,6 +109,7 @@ class LiveLink:
         self._node, self._executor, self._process = node, executor, process
         self.reply_timeout_s, self.resend_after_s = reply_timeout_s, resend_after_s
         self.resends = 0
+        self._last_gear = 0
         self._pacer = InputPacer(self._spin, input_settle_s)
         self._types = {'clock': Clock, 'engine_torque': EngineTorque, 'gear': GearState,
                        'wheel_speeds': WheelSpeeds}
@@ -221,16 +222,10 @@ class LiveLink:
         for store in received.values():  # late repeats of earlier instants
             for old in [key for key in store if key < stamp_ns]:
                 del store[old]
-        return EstimatorState(
-            status=Status(int(state.status)), torque_cap_nm=float(cap.max_torque_nm),
-            cap_active=bool(cap.active), drive_force_n=float(state.drive_force_n),
-            traction_limit_n=float(state.traction_limit_n), margin=float(state.margin),
-            speed_mps=float(state.speed_mps), accel_mps2=float(state.accel_mps2),
-            friction_coefficient=float(state.friction_coefficient),
-            slip_ratio=_quad(state.slip_ratio),
-            wheel_loads_n=(float(loads.front_left), float(loads.front_right),
-                           float(loads.rear_left), float(loads.rear_right)))
-
+        self._last_gear = gear if gear is not None else self._last_gear
+        return record_from_messages(
+            {'wheel_loads': loads, 'traction_state': state, 'torque_cap': cap},
+            engine_torque_nm=torque_nm, gear=self._last_gear)
 
     def _publish(self, messages: list[tuple[str, Any]]) -> None:
         """Publish in order, the wheel speeds :data:`INPUT_SETTLE_S` after the torque/gear."""
@@ -241,11 +236,6 @@ class LiveLink:
             publishers[name].publish(message)
             if name in ('engine_torque', 'gear'):
                 pacer.sent_input()
-
-
-def _quad(values: Any) -> WheelQuad:
-    front_left, front_right, rear_left, rear_right = (float(value) for value in values)
-    return (front_left, front_right, rear_left, rear_right)
 
 
 class ShadowedLink:

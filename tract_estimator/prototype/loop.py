@@ -41,7 +41,7 @@ from tract_estimator.runtime import (
     TorqueSample,
     WheelSpeedSample,
 )
-from tract_estimator.sim.record import SIM_EPOCH_NS
+from tract_estimator.sim.record import SIM_EPOCH_NS, GearReport
 from tract_estimator.sim.vehicle import LongitudinalSimulator, SimSample, SimSettings
 
 if TYPE_CHECKING:
@@ -87,7 +87,7 @@ class InProcessLink:
             estimator.on_gear(GearSample(stamp_ns=stamp_ns, gear=gear))
         output = estimator.on_wheel_speeds(WheelSpeedSample(
             stamp_ns=stamp_ns, wheel_speeds_radps=wheel_speeds_radps))
-        return EstimatorState.from_output(output)
+        return output.record
 
 
 @dataclass(frozen=True, slots=True)
@@ -173,22 +173,17 @@ def run_closed_loop(scenario: PrototypeScenario, params: TractionParams,
     link = link if link is not None else InProcessLink(params)
     steps_per_output = round(settings.output_period_s / settings.step_s)
     outputs = round(sim_scenario.duration_s / settings.output_period_s)
-    gear_period_ns = round(settings.gear_period_s * 1e9)
+    gears_sent = GearReport(round(settings.gear_period_s * 1e9))
     gears, driver = sim_scenario.gears, sim_scenario.torque
     wheels = driven_wheels(params)
     gear = gears.gear(0.0)
     delivered_nm = 0.0
-    last_gear_sent: int | None = None
-    next_gear_ns = 0
     samples: list[LoopSample] = []
     for index in range(outputs + 1):
         sample = simulator.sample(delivered_nm, gear)
         offset_ns = round(sample.time_s * 1e9)
         stamp_ns = SIM_EPOCH_NS + offset_ns
-        gear_sent = None
-        if sample.gear != last_gear_sent or offset_ns >= next_gear_ns:
-            gear_sent = last_gear_sent = sample.gear
-            next_gear_ns = offset_ns + gear_period_ns
+        gear_sent = sample.gear if gears_sent.due(offset_ns, sample.gear) else None
         state = link.exchange(stamp_ns, sample.engine_torque_nm, gear_sent,
                               sample.wheel_speeds_radps)
         driver_nm = driver.torque_nm(sample.time_s)

@@ -24,25 +24,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from tract_estimator.bag.mcap_bag import BagWriter, OfferedQos
-from tract_estimator.messages.cdr import (
-    encode_engine_torque,
-    encode_gear_state,
-    encode_torque_cap,
-    encode_traction_state,
-    encode_wheel_quad,
-)
-from tract_estimator.messages.topics import (
-    ENGINE_TORQUE_TYPE,
-    INPUT_TOPICS,
-    OUTPUT_TOPICS,
-    TRUTH_TOPICS,
-    topic_name,
-)
+from tract_estimator.messages.cdr import encode
+from tract_estimator.messages.layouts import LAYOUTS
+from tract_estimator.messages.outputs import OUTPUTS, encode_outputs
+from tract_estimator.messages.topics import ENGINE_TORQUE_TYPE, topic_name
+from tract_estimator.sim.record import FRAME_ID, SampleWriter
 
 if TYPE_CHECKING:
     from tract_estimator.prototype.loop import ClosedLoopRun
-
-FRAME_ID = 'base_link'
 
 CONTROLLER_TOPICS: dict[str, str] = {
     'controller/driver_torque': ENGINE_TORQUE_TYPE,
@@ -50,8 +39,8 @@ CONTROLLER_TOPICS: dict[str, str] = {
 }
 """What the closed loop adds to a bag: relative topic name -> message type."""
 
-_DELAY_NS = {'engine_torque': 200_000, 'gear': 300_000, 'wheel_speeds': 500_000,
-             'controller': 600_000}
+CONTROLLER_DELAY_NS = 600_000
+"""Log time of the controller's topics after the instant's stamp [ns]."""
 
 
 def write_run_bag(run: ClosedLoopRun, path: str | os.PathLike[str]) -> Path:
@@ -61,46 +50,23 @@ def write_run_bag(run: ClosedLoopRun, path: str | os.PathLike[str]) -> Path:
         BagError: The file cannot be written.
     """
     target = Path(path)
+    torque_layout = LAYOUTS[ENGINE_TORQUE_TYPE]
     with BagWriter(target) as writer:
-        ids = {}
-        for topics, qos in ((INPUT_TOPICS, OfferedQos.SENSOR_DATA),
-                            (OUTPUT_TOPICS, OfferedQos.RELIABLE),
-                            (TRUTH_TOPICS, OfferedQos.RELIABLE),
-                            (CONTROLLER_TOPICS, OfferedQos.RELIABLE)):
-            for name, type_name in topics.items():
-                ids[name] = writer.add_topic(topic_name('', name), type_name, qos=qos)
+        samples = SampleWriter(writer)
+        outputs = {output.topic: writer.add_topic(topic_name('', output.topic),
+                                                  output.type_name, qos=OfferedQos.RELIABLE)
+                   for output in OUTPUTS}
+        controller = {name: writer.add_topic(topic_name('', name), type_name,
+                                             qos=OfferedQos.RELIABLE)
+                      for name, type_name in CONTROLLER_TOPICS.items()}
         for sample in run.samples:
-            stamp, sim, state = sample.stamp_ns, sample.sim, sample.state
-            writer.write(ids['engine_torque'], stamp + _DELAY_NS['engine_torque'],
-                         encode_engine_torque(stamp, FRAME_ID, sim.engine_torque_nm))
-            if sample.gear_sent is not None:
-                writer.write(ids['gear'], stamp + _DELAY_NS['gear'],
-                             encode_gear_state(stamp, FRAME_ID, sample.gear_sent))
-            wheel_log = stamp + _DELAY_NS['wheel_speeds']
-            writer.write(ids['wheel_speeds'], wheel_log,
-                         encode_wheel_quad(stamp, FRAME_ID, sim.wheel_speeds_radps))
-            writer.write(ids['wheel_loads'], wheel_log,
-                         encode_wheel_quad(stamp, FRAME_ID, state.wheel_loads_n))
-            writer.write(ids['traction_state'], wheel_log, encode_traction_state(
-                stamp, FRAME_ID, drive_force_n=state.drive_force_n,
-                traction_limit_n=state.traction_limit_n, margin=state.margin,
-                speed_mps=state.speed_mps, accel_mps2=state.accel_mps2,
-                friction_coefficient=state.friction_coefficient, slip_ratio=state.slip_ratio,
-                status=int(state.status)))
-            writer.write(ids['torque_cap'], wheel_log, encode_torque_cap(
-                stamp, FRAME_ID, state.torque_cap_nm, state.cap_active))
-            writer.write(ids['truth/wheel_loads'], wheel_log,
-                         encode_wheel_quad(stamp, FRAME_ID, sim.loads_n))
-            limit = sim.traction_limit_n
-            writer.write(ids['truth/traction_state'], wheel_log, encode_traction_state(
-                stamp, FRAME_ID, drive_force_n=sim.drive_force_n, traction_limit_n=limit,
-                margin=1.0 - sim.drive_force_n / limit if limit else 1.0,
-                speed_mps=sim.speed_mps, accel_mps2=sim.accel_mps2,
-                friction_coefficient=sim.friction_coefficient, slip_ratio=sim.slip_ratio,
-                status=0))
-            controller_log = stamp + _DELAY_NS['controller']
-            writer.write(ids['controller/driver_torque'], controller_log,
-                         encode_engine_torque(stamp, FRAME_ID, sample.driver_torque_nm))
-            writer.write(ids['controller/torque_command'], controller_log,
-                         encode_engine_torque(stamp, FRAME_ID, sample.command_nm))
+            stamp = sample.stamp_ns
+            wheel_log = samples.write(sample.sim, stamp, gear_sent=sample.gear_sent is not None)
+            for relative, data in encode_outputs(sample.state, FRAME_ID).items():
+                writer.write(outputs[relative], wheel_log, data)
+            controller_log = stamp + CONTROLLER_DELAY_NS
+            for name, torque in (('controller/driver_torque', sample.driver_torque_nm),
+                                 ('controller/torque_command', sample.command_nm)):
+                writer.write(controller[name], controller_log,
+                             encode(torque_layout, stamp, FRAME_ID, (torque,)))
     return target

@@ -14,7 +14,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from tract_estimator.replay.analysis import ReplaySummary
+from tract_estimator.replay.summary import ReplaySummary
 
 TOLERANCES: dict[str, float] = {
     'min_margin': 1e-6,

@@ -32,18 +32,13 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
-from tract_estimator_msgs.msg import (
-    EngineTorque,
-    GearState,
-    TorqueCap,
-    TractionState,
-    WheelLoads,
-    WheelSpeeds,
-)
+from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
-from tract_estimator.messages.topics import OUTPUT_TOPICS, topic_name
+from tract_estimator.messages.layouts import header_stamp_ns
+from tract_estimator.messages.outputs import OUTPUTS
+from tract_estimator.messages.topics import topic_name
 from tract_estimator.player.lockstep import (
     INPUT_SETTLE_S,
     InputPacer,
@@ -53,10 +48,12 @@ from tract_estimator.player.lockstep import (
     unmatched,
 )
 from tract_estimator.player.process import NodeProcess
-from tract_estimator.replay.analysis import ReplayLog, ReplaySummary
-from tract_estimator.replay.conversions import InputMessage, header_stamp_ns, to_input
-from tract_estimator.replay.offline import BagCopier
+from tract_estimator.replay.conversions import InputMessage, to_input
+from tract_estimator.replay.offline import OUTPUTS_TYPES, BagCopier, TruthReader
+from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator
+from tract_estimator.replay.tables import ReplayLog
 from tract_estimator.replay.topic_matching import find_topics
+from tract_estimator.ros.conversions import OUTPUT_MESSAGE_TYPES, record_from_messages
 from tract_estimator.runtime import GearSample, InputName, TorqueSample
 
 DIAGNOSTICS_TOPIC = '/diagnostics'
@@ -68,10 +65,7 @@ _INPUT_TYPES: dict[InputName, type[Any]] = {
     InputName.WHEEL_SPEEDS: WheelSpeeds,
 }
 _OUTPUT_TYPES: dict[str, type[Any]] = {
-    'wheel_loads': WheelLoads,
-    'traction_state': TractionState,
-    'torque_cap': TorqueCap,
-}
+    output.topic: OUTPUT_MESSAGE_TYPES[output.type_name] for output in OUTPUTS}
 _CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
 """What rclpy's TimeSource subscribes ``/clock`` with."""
 _OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -171,13 +165,13 @@ class _Player:
             name: self.node.create_publisher(message_type, topic_name(namespace, name.value),
                                              qos_profile_sensor_data)
             for name, message_type in _INPUT_TYPES.items()}
-        self.received = {relative: _Received() for relative in OUTPUT_TOPICS}
+        self.received = {relative: _Received() for relative in _OUTPUT_TYPES}
         self.answered: set[int] = set()
         self.subscriptions = [
             self.node.create_subscription(
                 _OUTPUT_TYPES[relative], topic_name(namespace, relative),
                 self._collector(relative), _OUTPUT_QOS, raw=True)
-            for relative in OUTPUT_TOPICS]
+            for relative in _OUTPUT_TYPES]
         self.diagnostics: list[bytes] = []
         if record_diagnostics:
             self.subscriptions.append(self.node.create_subscription(
@@ -218,7 +212,7 @@ class _Player:
 
     def take_answer(self, stamp_ns: int | None) -> dict[str, bytes] | None:
         """The three outputs stamped ``stamp_ns`` (the first complete set when None)."""
-        stamps = [set(self.received[relative].by_stamp) for relative in OUTPUT_TOPICS]
+        stamps = [set(self.received[relative].by_stamp) for relative in _OUTPUT_TYPES]
         complete = set.intersection(*stamps)
         if stamp_ns is None:
             if not complete:
@@ -228,7 +222,7 @@ class _Player:
             return None
         self.answered.add(stamp_ns)
         return {relative: self.received[relative].by_stamp.pop(stamp_ns)
-                for relative in OUTPUT_TOPICS}
+                for relative in _OUTPUT_TYPES}
 
     def close(self) -> None:
         """Destroy the node and the executor."""
@@ -280,14 +274,14 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
     bag, out = Path(bag_path), Path(out_path)
     if out.exists() and bag.exists() and out.resolve() == bag.resolve():
         raise BagError(f'{out}: the output would overwrite the input bag')
-    log = log if log is not None else ReplayLog()
     stop = should_stop or (lambda: False)
     started = time.monotonic()
     with BagReader(bag) as reader:
         topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
         inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
-        truth = {topic: relative for relative, topic in topics.truth.items()}
-        outputs = {relative: topic_name(topics.namespace, relative) for relative in OUTPUT_TOPICS}
+        truth = TruthReader(reader, topics.truth, source=bag)
+        summary = SummaryAccumulator(compare_truth='truth/wheel_loads' in topics.truth)
+        outputs = {relative: topic_name(topics.namespace, relative) for relative in _OUTPUT_TYPES}
         node_namespace = topic_name(topics.namespace, 'x')[:-2] or '/'
         process = NodeProcess(
             params_file, env=env, executor=settings.executor,
@@ -307,7 +301,7 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
                                    timeout_s=settings.startup_timeout_s,
                                    what='connected to the player')
                 spin_until(time.monotonic() + settings.settle_s, player.spin)
-                run = _LockStep(reader, player, process, settings, log, stop)
+                run = _LockStep(reader, player, process, settings, summary, log, stop)
                 out.parent.mkdir(parents=True, exist_ok=True)
                 with BagWriter(out) as writer:
                     run.play(writer, inputs, truth, outputs, progress)
@@ -319,9 +313,9 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
                 player.close()
             context.try_shutdown()
             context.destroy()
-    summary = log.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
-                          interrupted=run.interrupted)
-    return LiveReplaySummary(summary=summary, resent_steps=run.resent_steps,
+    result = summary.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
+                             interrupted=run.interrupted)
+    return LiveReplaySummary(summary=result, resent_steps=run.resent_steps,
                              diagnostics=run.diagnostics, node_exit_code=node_exit_code,
                              elapsed_s=time.monotonic() - started, node_output=node_output)
 
@@ -330,9 +324,10 @@ class _LockStep:
     """The replay loop: copy, publish, wait for each answer, write."""
 
     def __init__(self, reader: BagReader, player: _Player, process: NodeProcess,
-                 settings: LiveSettings, log: ReplayLog, stop: Callable[[], bool]) -> None:
+                 settings: LiveSettings, summary: SummaryAccumulator, log: ReplayLog | None,
+                 stop: Callable[[], bool]) -> None:
         self.reader, self.player, self.process = reader, player, process
-        self.settings, self.log, self.stop = settings, log, stop
+        self.settings, self.summary, self.log, self.stop = settings, summary, log, stop
         self.interrupted = False
         self.resent_steps = 0
         self.diagnostics = 0
@@ -340,13 +335,12 @@ class _LockStep:
         self.torque_nm = 0.0
         self.gear = 0
 
-    def play(self, writer: BagWriter, inputs: dict[str, InputName], truth: dict[str, str],
+    def play(self, writer: BagWriter, inputs: dict[str, InputName], truth: TruthReader,
              outputs: dict[str, str], progress: Callable[[float], None] | None) -> None:
         """Replay every message of the bag into ``writer``."""
-        reader, log = self.reader, self.log
-        replaced = set(outputs.values())
-        copier = BagCopier(reader, writer, replaced)
-        output_ids = {relative: writer.add_topic(topic, OUTPUT_TOPICS[relative],
+        reader, summary, log = self.reader, self.summary, self.log
+        copier = BagCopier(reader, writer, set(outputs.values()))
+        output_ids = {relative: writer.add_topic(topic, OUTPUTS_TYPES[relative],
                                                  qos=OfferedQos.RELIABLE)
                       for relative, topic in outputs.items()}
         diagnostics_id = (writer.add_topic(DIAGNOSTICS_TOPIC, DIAGNOSTICS_TYPE,
@@ -355,12 +349,14 @@ class _LockStep:
         step: list[tuple[InputName, int, bytes]] = []
         for message in copier.messages(progress=progress, should_stop=self.stop):
             channel = message.channel
-            log.copied_messages += 1
+            summary.copied_messages += 1
             name = inputs.get(channel.topic)
             if name is not None:
                 raw = reader.decode(message)
                 decoded = to_input(name, raw, message.log_time_ns, topic=channel.topic)
-                log.add_input(decoded)
+                summary.add_input(decoded)
+                if log is not None:
+                    log.add_input(decoded)
                 self._remember(decoded)
                 step.append((name, message.log_time_ns, message.data))
                 self.sim_time_ns = message.log_time_ns
@@ -373,18 +369,15 @@ class _LockStep:
                         break
                     for relative, data in answer.items():
                         writer.write(output_ids[relative], message.log_time_ns, data)
-                    log.add_output_messages(
-                        message.log_time_ns,
-                        *(deserialize_message(answer[relative], _OUTPUT_TYPES[relative])
-                          for relative in OUTPUT_TOPICS),
+                    record = record_from_messages(
+                        {relative: deserialize_message(data, _OUTPUT_TYPES[relative])
+                         for relative, data in answer.items()},
                         engine_torque_nm=self.torque_nm, gear=self.gear)
-            elif channel.topic in truth:
-                try:
-                    log.add_truth(truth[channel.topic], message.log_time_ns,
-                                  reader.decode(message))
-                except (AttributeError, TypeError, ValueError) as err:
-                    raise BagError(f'{reader.path}: truth topic {channel.topic} does not have '
-                                   f'the fields of its type: {err}') from err
+                    summary.add_output(record)
+                    if log is not None:
+                        log.add_output(message.log_time_ns, record)
+            elif channel.topic in truth.relative:
+                truth.take(message, None, summary, log)
             self._write_diagnostics(writer, diagnostics_id)
         self._write_diagnostics(writer, diagnostics_id)
         self.interrupted = self.interrupted or copier.interrupted

@@ -8,45 +8,41 @@ stamp. Every message of the input bag is copied through unchanged (same bytes, s
 channel metadata), except messages on the output topics, which the new outputs replace.
 Nothing depends on the wall clock, so a replay is deterministic.
 
-Inputs whose schema is our installed definition are read straight from their CDR bytes
-(``io.cdr.decode_fixed``); anything else goes through ``mcap_ros2``. Without a caller's
-:class:`ReplayLog`, the summary is kept as running totals (:class:`RunningSummary`), so memory
-stays flat however long the bag.
+Inputs and truth whose schema is our installed definition are read straight from their CDR
+bytes (:func:`tract_estimator.messages.cdr.decode`); anything else goes through ``mcap_ros2``.
+The summary is kept as running totals
+(:class:`~tract_estimator.replay.summary.SummaryAccumulator`), so memory stays flat however
+long the bag; a caller's :class:`~tract_estimator.replay.tables.ReplayLog` also gets every row,
+for CSV files and plots.
 """
 
 from __future__ import annotations
 
-import math
 import os
-from array import array
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from tract_estimator.bag.errors import BagError
-from tract_estimator.bag.mcap_bag import BagMessage, BagReader, BagWriter, OfferedQos
-from tract_estimator.core.loads import WHEEL_NAMES
+from tract_estimator.bag.mcap_bag import BagChannel, BagMessage, BagReader, BagWriter, OfferedQos
 from tract_estimator.core.params import TractionParams
-from tract_estimator.messages.cdr import decode_fixed
-from tract_estimator.messages.topics import OUTPUT_TOPICS, topic_name, type_short_name
-from tract_estimator.replay.analysis import (
-    TRUTH_MATCH_TOLERANCE_NS,
-    ReplayLog,
-    ReplaySummary,
-    WheelLoadError,
+from tract_estimator.messages.cdr import Value, decode
+from tract_estimator.messages.layouts import (
+    LAYOUTS,
+    MessageLayout,
+    header_stamp_ns,
+    message_values,
 )
+from tract_estimator.messages.outputs import OUTPUTS, encode_outputs
+from tract_estimator.messages.topics import TRUTH_TOPICS, topic_name
 from tract_estimator.replay.conversions import (
     InputMessage,
-    encode_outputs,
     fixed_layout,
-    header_stamp_ns,
     input_from_cdr,
     to_input,
-    wheel_values,
 )
+from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator
+from tract_estimator.replay.tables import ReplayLog
 from tract_estimator.replay.topic_matching import find_topics
 from tract_estimator.runtime import (
     Estimator,
@@ -54,7 +50,6 @@ from tract_estimator.runtime import (
     EstimatorSettings,
     GearSample,
     InputName,
-    Status,
     TorqueSample,
     WheelSpeedSample,
 )
@@ -175,231 +170,99 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
     bag, out = Path(bag_path), Path(out_path)
     if out.exists() and bag.exists() and out.resolve() == bag.resolve():
         raise BagError(f'{out}: the output would overwrite the input bag')
-    # Without a caller's log only the summary is needed: keep running totals, not every row.
     with BagReader(bag) as reader:
         topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
-        record: ReplayLog | RunningSummary = log if log is not None else RunningSummary(
-            compare_truth=bool(topics.truth))
+        summary = SummaryAccumulator(compare_truth='truth/wheel_loads' in topics.truth)
         inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
-        truth = {topic: relative for relative, topic in topics.truth.items()}
-        outputs = {relative: topic_name(topics.namespace, relative) for relative in OUTPUT_TOPICS}
-        replaced = set(outputs.values())
-        layouts = {channel.key: fixed_layout(channel, type_short_name(channel.type_name))
-                   for channel in reader.channels}
+        truth = TruthReader(reader, topics.truth, source=bag)
+        outputs = {output.topic: topic_name(topics.namespace, output.topic) for output in OUTPUTS}
+        layouts = {channel.key: fixed_layout(channel) for channel in reader.channels}
         estimator = Estimator(params, settings.estimator)
         out.parent.mkdir(parents=True, exist_ok=True)
         with BagWriter(out) as writer:
-            copier = BagCopier(reader, writer, replaced)
-            output_ids = {relative: writer.add_topic(topic, OUTPUT_TOPICS[relative],
+            copier = BagCopier(reader, writer, set(outputs.values()))
+            output_ids = {relative: writer.add_topic(topic, OUTPUTS_TYPES[relative],
                                                      qos=OfferedQos.RELIABLE)
                           for relative, topic in outputs.items()}
-            loads_id, state_id, cap_id = (output_ids['wheel_loads'],
-                                          output_ids['traction_state'], output_ids['torque_cap'])
             for message in copier.messages(progress=progress, should_stop=should_stop):
                 channel = message.channel
                 log_time = message.log_time_ns
-                record.copied_messages += 1
+                summary.copied_messages += 1
                 name = inputs.get(channel.topic)
                 if name is not None:
-                    kind = layouts.get(channel.key)
-                    decoded = None if kind is None else input_from_cdr(
-                        name, kind, message.data, log_time)
+                    layout = layouts.get(channel.key)
+                    decoded = None if layout is None else input_from_cdr(
+                        name, layout, message.data, log_time)
                     if decoded is None:
                         decoded = to_input(name, reader.decode(message), log_time,
                                            topic=channel.topic)
-                    record.add_input(decoded)
+                    summary.add_input(decoded)
+                    if log is not None:
+                        log.add_input(decoded)
                     output = feed(estimator, decoded)
                     if output is None:
                         continue
-                    encoded = encode_outputs(output, decoded.frame_id)
-                    writer.write(loads_id, log_time, encoded.wheel_loads)
-                    writer.write(state_id, log_time, encoded.traction_state)
-                    writer.write(cap_id, log_time, encoded.torque_cap)
-                    record.add_output(log_time, output)
-                elif channel.topic in truth:
-                    _record_truth(record, reader, message, truth[channel.topic],
-                                  layouts.get(channel.key), source=bag)
+                    record = output.record
+                    for relative, data in encode_outputs(record, decoded.frame_id).items():
+                        writer.write(output_ids[relative], log_time, data)
+                    summary.add_output(record)
+                    if log is not None:
+                        log.add_output(log_time, record)
+                elif channel.topic in truth.relative:
+                    truth.take(message, layouts.get(channel.key), summary, log)
         if progress is not None and not copier.interrupted:
             progress(1.0)
-    return record.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
-                          interrupted=copier.interrupted)
+    return summary.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
+                           interrupted=copier.interrupted)
 
 
-def _record_truth(record: ReplayLog | RunningSummary, reader: BagReader, message: BagMessage,
-                  relative: str, kind: str | None, *, source: Path) -> None:
-    """Decode a truth message (every one, so that a bad one is an error) and record it."""
-    channel = message.channel
-    if isinstance(record, RunningSummary) and kind is not None:
-        decoded = decode_fixed(kind, message.data)
-        if decoded is not None:
-            header, values = decoded
-            if relative == 'truth/wheel_loads':
-                record.add_truth_loads(header.stamp_ns or message.log_time_ns,
-                                       (float(values[0]), float(values[1]),
-                                        float(values[2]), float(values[3])))
-            return
-    try:
-        record.add_truth(relative, message.log_time_ns, reader.decode(message))
-    except (AttributeError, TypeError, ValueError) as err:
-        raise BagError(f'{source}: truth topic {channel.topic} does not have the '
-                       f'fields of its type: {err}') from err
+class TruthReader:
+    """Decodes the truth topics of a bag and hands their samples to a summary and a log.
 
+    Every truth message is decoded (so that a bad one is an error), straight from CDR when its
+    schema is ours. ``truth/wheel_loads`` goes into the summary's load comparison; every
+    truth topic goes into the log's tables.
 
-class RunningSummary:
-    """What :meth:`ReplayLog.summary` computes, kept as running totals while replaying.
-
-    The same numbers, bit for bit (``tests/replay/test_running_summary.py`` compares the two on
-    every committed bag), in memory that grows by 4 bytes per output (the stamp gaps, for the
-    median period that weights the last output) and, only in bags with truth topics, by the
-    stamps and loads of the truth and of the OK outputs (80 bytes per pair) for the
-    nearest-stamp comparison; not by whole rows of Python objects.
+    Args:
+        reader: The bag.
+        topics: Relative truth name -> absolute topic, those present.
+        source: The bag's path, for error messages.
     """
 
-    def __init__(self, *, compare_truth: bool) -> None:
-        """Start with nothing seen; keep OK outputs' loads only to ``compare_truth``."""
-        self.copied_messages = 0
-        self._compare_truth = compare_truth
-        self._inputs = dict.fromkeys(InputName, 0)
-        self._first_stamp_ns: int | None = None
-        self._first_log_ns: int | None = None
-        self._last_log_ns: int | None = None
-        self._status_counts = dict.fromkeys(Status, 0)
-        self._outputs = 0
-        self._previous: tuple[int, bool, bool] | None = None
-        """Stamp of the previous output, whether it was OK beyond the limit, cap active."""
-        self._gaps_ns = array('i')
-        """Stamp gaps [ns]; 32 bits while they fit (4 bytes per output at any usual rate)."""
-        self._over_s: float = 0
-        self._active_s: float = 0
-        self._min_margin: float | None = None
-        self._min_margin_stamp_ns = 0
-        self._truth_stamps = array('q')
-        self._truth_loads = array('d')
-        self._ok_stamps = array('q')
-        self._ok_loads = array('d')
+    def __init__(self, reader: BagReader, topics: dict[str, str], *, source: Path) -> None:
+        """Remember which topics hold which truth."""
+        self._reader, self._source = reader, source
+        self.relative = {topic: relative for relative, topic in topics.items()}
+        """Absolute topic -> relative truth name."""
 
-    def add_input(self, message: InputMessage) -> None:
-        """Count an input message."""
-        if self._first_stamp_ns is None:
-            self._first_stamp_ns = message.sample.stamp_ns
-        if self._first_log_ns is None:
-            self._first_log_ns = message.log_time_ns
-        self._last_log_ns = message.log_time_ns
-        self._inputs[message.name] += 1
-
-    def add_output(self, log_time_ns: int, output: EstimatorOutput) -> None:
-        """Take one output into the totals."""
-        stamp = output.stamp_ns
-        if self._previous is not None:
-            earlier, over, active = self._previous
-            try:
-                self._gaps_ns.append(stamp - earlier)
-            except OverflowError:  # a gap beyond +-2.1 s: widen to 64 bits, once
-                self._gaps_ns = array('q', self._gaps_ns)
-                self._gaps_ns.append(stamp - earlier)
-            self._weigh((stamp - earlier) * 1e-9, over, active)
-        self._outputs += 1
-        self._status_counts[output.status] += 1
-        margin = output.estimate.margin
-        ok = output.status == Status.OK
-        if ok:
-            if self._min_margin is None or margin < self._min_margin:
-                self._min_margin, self._min_margin_stamp_ns = margin, stamp
-            if self._compare_truth:
-                self._ok_stamps.append(stamp)
-                self._ok_loads.extend(output.estimate.loads.as_tuple())
-        self._previous = (stamp, ok and margin < 0.0, bool(int(output.cap_active)))
-
-    def _weigh(self, duration_s: float, over: bool, active: bool) -> None:
-        if over:
-            self._over_s += duration_s
-        if active:
-            self._active_s += duration_s
-
-    def add_truth_loads(self, stamp_ns: int, loads_n: tuple[float, float, float, float]) -> None:
-        """Keep a ``truth/wheel_loads`` sample for the comparison."""
-        self._truth_stamps.append(stamp_ns)
-        self._truth_loads.extend(loads_n)
-
-    def add_truth(self, relative: str, log_time_ns: int, message: Any) -> None:
-        """Take a decoded truth message, reading the fields :meth:`ReplayLog.add_truth` reads."""
-        stamp = header_stamp_ns(message) or log_time_ns
+    def take(self, message: BagMessage, layout: MessageLayout | None,
+             summary: SummaryAccumulator, log: ReplayLog | None) -> None:
+        """Decode one truth message and record it."""
+        relative = self.relative[message.channel.topic]
+        stamp, values = self._decode(message, layout, relative)
         if relative == 'truth/wheel_loads':
-            self.add_truth_loads(stamp, wheel_values(message))
-        else:
-            (float(message.drive_force_n), float(message.traction_limit_n),
-             float(message.margin), float(message.speed_mps), float(message.accel_mps2),
-             float(message.friction_coefficient),
-             *(float(slip) for slip in message.slip_ratio), int(message.status))
+            summary.add_truth_loads(stamp, (float(values[0]), float(values[1]),
+                                            float(values[2]), float(values[3])))
+        if log is not None:
+            log.add_truth(relative, message.log_time_ns, stamp, values)
 
-    def _load_errors(self) -> tuple[int, tuple[WheelLoadError, ...]]:
-        """Nearest truth sample within the tolerance per OK output, as ReplayLog does it."""
-        if not self._truth_stamps or not self._ok_stamps:
-            return 0, ()
-        order = np.argsort(np.frombuffer(self._truth_stamps, dtype=np.int64), kind='stable')
-        truth_stamps = np.frombuffer(self._truth_stamps, dtype=np.int64)[order]
-        truth_loads = np.frombuffer(self._truth_loads).reshape(-1, 4)[order]
-        stamps = np.frombuffer(self._ok_stamps, dtype=np.int64)
-        position = np.searchsorted(truth_stamps, stamps, side='left')
-        count = truth_stamps.size
-        left = np.clip(position - 1, 0, count - 1)
-        right = np.clip(position, 0, count - 1)
-        left_gap = np.abs(truth_stamps[left] - stamps)
-        right_gap = np.abs(truth_stamps[right] - stamps)
-        use_left = (position >= 1) & (left_gap <= TRUTH_MATCH_TOLERANCE_NS)
-        use_right = (position < count) & (right_gap <= TRUTH_MATCH_TOLERANCE_NS) & (
-            ~use_left | (right_gap < left_gap))
-        matched = use_left | use_right
-        if not matched.any():
-            return 0, ()
-        best = np.where(use_right, right, left)[matched]
-        estimates = np.frombuffer(self._ok_loads).reshape(-1, 4)[matched]
-        truths = truth_loads[best]
-        errors = []
-        pairs = int(matched.sum())
-        for wheel_index, wheel in enumerate(WHEEL_NAMES):
-            diffs = estimates[:, wheel_index] - truths[:, wheel_index]
-            mean_true = math.fsum(truths[:, wheel_index].tolist()) / pairs
-            rms = math.sqrt(math.fsum((diffs * diffs).tolist()) / pairs)
-            largest = float(np.max(np.abs(diffs)))
-            scale = 100.0 / mean_true if mean_true > 0.0 else math.nan
-            errors.append(WheelLoadError(wheel=wheel, rms_n=rms, max_n=largest,
-                                         rms_pct=rms * scale, max_pct=largest * scale))
-        return pairs, tuple(errors)
+    def _decode(self, message: BagMessage, layout: MessageLayout | None,
+                relative: str) -> tuple[int, tuple[Value, ...]]:
+        if layout is not None:
+            decoded = decode(layout, message.data)
+            if decoded is not None:
+                header, values = decoded
+                return header.stamp_ns or message.log_time_ns, values
+        channel: BagChannel = message.channel
+        try:
+            decoded_message = self._reader.decode(message)
+            values = message_values(LAYOUTS[TRUTH_TOPICS[relative]], decoded_message)
+            stamp = header_stamp_ns(decoded_message) or message.log_time_ns
+        except (AttributeError, TypeError, ValueError) as err:
+            raise BagError(f'{self._source}: truth topic {channel.topic} does not have the '
+                           f'fields of its type: {err}') from err
+        return stamp, values
 
-    def summary(self, *, bag: str, output: str, namespace: str,
-                interrupted: bool) -> ReplaySummary:
-        """The summary of everything taken in."""
-        over, active = self._over_s, self._active_s
-        if self._previous is not None:
-            last = 0.0
-            if self._gaps_ns:
-                ordered = np.frombuffer(self._gaps_ns, dtype=np.dtype(
-                    f'i{self._gaps_ns.itemsize}'))
-                ordered.sort()  # in place: no second copy of the gaps at the peak
-                middle = ordered.size // 2
-                if ordered.size % 2:
-                    last = int(ordered[middle]) * 1e-9
-                else:
-                    last = (int(ordered[middle - 1]) * 1e-9 + int(ordered[middle]) * 1e-9) / 2
-            _, last_over, last_active = self._previous
-            if last_over:
-                over += last
-            if last_active:
-                active += last
-        min_time = None
-        if self._min_margin is not None:
-            min_time = (self._min_margin_stamp_ns - (self._first_stamp_ns or 0)) * 1e-9
-        compared, load_errors = self._load_errors()
-        span = 0.0
-        if self._first_log_ns is not None and self._last_log_ns is not None:
-            span = (self._last_log_ns - self._first_log_ns) * 1e-9
-        return ReplaySummary(
-            bag=bag, output=output, namespace=namespace, duration_s=span,
-            input_messages={name.value: count for name, count in self._inputs.items()},
-            copied_messages=self.copied_messages, outputs=self._outputs,
-            status_counts={member.name.lower(): count
-                           for member, count in self._status_counts.items()},
-            min_margin=self._min_margin, min_margin_time_s=min_time, time_over_limit_s=over,
-            cap_active_s=active, truth_compared=compared, load_errors=load_errors,
-            interrupted=interrupted)
+
+OUTPUTS_TYPES = {output.topic: output.type_name for output in OUTPUTS}
+"""Message type of each output topic."""

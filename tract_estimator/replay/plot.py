@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from tract_estimator.core.loads import WHEEL_NAMES
-from tract_estimator.replay.analysis import ReplayLog, Table
+from tract_estimator.replay.tables import ReplayLog, Table
 
 
 def _times(log: ReplayLog, table: Table) -> list[float]:

@@ -1,42 +1,46 @@
-"""Every conversion between ROS messages and the estimator's samples and outputs.
+"""Every conversion between ROS messages and the estimator's samples and output records.
 
 Stamps are integer nanoseconds on the estimator side. A publisher that leaves its header stamp
 at zero gets the receipt time instead (``receipt_ns``, the node clock: sim time when
-``use_sim_time`` is set), so that timeouts still work for such inputs.
+``use_sim_time`` is set), so that timeouts still work for such inputs. The output messages are
+built from :data:`tract_estimator.messages.outputs.OUTPUTS`, the table that also gives
+their CDR bytes offline.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import TorqueCap, TractionState, WheelLoads
 
-from tract_estimator.runtime import GearSample, TorqueSample, WheelSpeedSample
+from tract_estimator.messages.cdr import split_stamp
+from tract_estimator.messages.layouts import message_values, time_ns
+from tract_estimator.messages.outputs import OUTPUTS, OutputTopic, record_from_values
+from tract_estimator.messages.topics import TORQUE_CAP_TYPE, TRACTION_STATE_TYPE, WHEEL_LOADS_TYPE
+from tract_estimator.runtime import GearSample, OutputRecord, TorqueSample, WheelSpeedSample
 
 if TYPE_CHECKING:
     from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
-    from tract_estimator.runtime import EstimatorOutput
-
-_NS_PER_S = 1_000_000_000
-
-
-def stamp_ns(stamp: Time) -> int:
-    """A ``builtin_interfaces/Time`` as integer nanoseconds."""
-    return int(stamp.sec) * _NS_PER_S + int(stamp.nanosec)
-
+OUTPUT_MESSAGE_TYPES: dict[str, type[Any]] = {
+    TORQUE_CAP_TYPE: TorqueCap,
+    TRACTION_STATE_TYPE: TractionState,
+    WHEEL_LOADS_TYPE: WheelLoads,
+}
+"""The rclpy class of each output message type."""
 
 def time_msg(nanoseconds: int) -> Time:
     """Integer nanoseconds as a ``builtin_interfaces/Time``."""
-    seconds, remainder = divmod(nanoseconds, _NS_PER_S)
-    return Time(sec=seconds, nanosec=remainder)
+    sec, nanosec = split_stamp(nanoseconds)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def sample_stamp_ns(header: Header, receipt_ns: int) -> int:
     """The header stamp [ns], or ``receipt_ns`` when the publisher left it at zero."""
-    stamp = stamp_ns(header.stamp)
+    stamp = time_ns(header.stamp)
     return stamp if stamp != 0 else receipt_ns
 
 
@@ -59,38 +63,36 @@ def wheel_speed_sample(msg: WheelSpeeds, receipt_ns: int) -> WheelSpeedSample:
                             float(msg.rear_left), float(msg.rear_right)))
 
 
-def output_header(output: EstimatorOutput, frame_id: str) -> Header:
-    """The header of every output of one wheel-speed sample: its stamp and frame."""
-    return Header(stamp=time_msg(output.stamp_ns), frame_id=frame_id)
+def output_message(output: OutputTopic, record: OutputRecord, header: Header) -> Any:
+    """The rclpy message of one output topic for ``record``, with ``header``."""
+    fields: dict[str, Any] = {}
+    for field in output.fields:
+        value = getattr(record, field.attribute)
+        if field.index is not None:
+            value = value[field.index]
+        elif isinstance(value, tuple):
+            value = list(value)
+        fields[field.message_field] = value
+    return OUTPUT_MESSAGE_TYPES[output.type_name](header=header, **fields)
 
 
-def wheel_loads_msg(output: EstimatorOutput, header: Header) -> WheelLoads:
-    """The expected tire normal loads [N] of an output."""
-    loads = output.estimate.loads
-    return WheelLoads(header=header, front_left=loads.front_left_n,
-                      front_right=loads.front_right_n, rear_left=loads.rear_left_n,
-                      rear_right=loads.rear_right_n)
-
-
-def traction_state_msg(output: EstimatorOutput, header: Header) -> TractionState:
-    """Drive force, traction limit, margin, speed, acceleration, mu, slip and status."""
-    estimate = output.estimate
-    return TractionState(
-        header=header,
-        drive_force_n=estimate.drive_force_n,
-        traction_limit_n=estimate.limit.force_n,
-        margin=estimate.margin,
-        speed_mps=estimate.speed_mps,
-        accel_mps2=estimate.accel_mps2,
-        friction_coefficient=output.friction_coefficient,
-        slip_ratio=[float(ratio) for ratio in estimate.slip_ratio],
-        status=int(output.status))
-
-
-def torque_cap_msg(output: EstimatorOutput, header: Header) -> TorqueCap:
-    """The published cap [N m] and whether the measured torque exceeds it.
+def output_messages(record: OutputRecord, frame_id: str) -> list[tuple[OutputTopic, Any]]:
+    """Every output message of ``record``, in publishing order, stamped with its stamp.
 
     The cap is ``inf`` in neutral (no torque reaches the wheels) and the fallback while STALE.
     """
-    return TorqueCap(header=header, max_torque_nm=output.torque_cap_nm,
-                     active=output.cap_active)
+    header = Header(stamp=time_msg(record.stamp_ns), frame_id=frame_id)
+    return [(output, output_message(output, record, header)) for output in OUTPUTS]
+
+
+def record_from_messages(messages: Mapping[str, Any], *, engine_torque_nm: float,
+                         gear: int) -> OutputRecord:
+    """The record a node's output messages of one stamp describe, by relative topic name.
+
+    ``engine_torque_nm`` and ``gear`` are not published: the caller gives those it sent.
+    """
+    values = {output.topic: message_values(output.layout, messages[output.topic])
+              for output in OUTPUTS}
+    stamp = time_ns(messages[OUTPUTS[0].topic].header.stamp)
+    return record_from_values(values, stamp_ns=stamp, engine_torque_nm=engine_torque_nm,
+                              gear=gear)

@@ -77,8 +77,9 @@ class TractionDiagnostics:
         """Count a published set of outputs and track the smallest margin."""
         self.outputs_published += 1
         self._last_output = output
-        if not math.isnan(output.estimate.margin):
-            self._min_margin = min(self._min_margin, output.estimate.margin)
+        margin = output.record.margin
+        if not math.isnan(margin):
+            self._min_margin = min(self._min_margin, margin)
 
     def on_callback_error(self) -> None:
         """Count an unexpected exception caught in a callback."""
@@ -112,7 +113,7 @@ class TractionDiagnostics:
                      else 'n/a'),
             KeyValue(key='last status', value=last.status.name if last else 'n/a'),
             KeyValue(key='friction coefficient',
-                     value=f'{last.friction_coefficient:g}' if last else 'n/a'),
+                     value=f'{last.record.friction_coefficient:g}' if last else 'n/a'),
             KeyValue(key='outputs published', value=str(self.outputs_published)),
             KeyValue(key='callback errors', value=str(self.callback_errors)),
         ]

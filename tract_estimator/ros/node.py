@@ -40,22 +40,14 @@ from rclpy.qos import (
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
-from tract_estimator_msgs.msg import (
-    EngineTorque,
-    GearState,
-    TorqueCap,
-    TractionState,
-    WheelLoads,
-    WheelSpeeds,
-)
+from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
+from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.ros.conversions import (
+    OUTPUT_MESSAGE_TYPES,
     gear_sample,
-    output_header,
-    torque_cap_msg,
+    output_messages,
     torque_sample,
-    traction_state_msg,
-    wheel_loads_msg,
     wheel_speed_sample,
 )
 from tract_estimator.ros.diagnostics import TractionDiagnostics
@@ -138,10 +130,10 @@ class TractEstimatorNode(Node):
             hardware_id=configuration.hardware_id or self.get_fully_qualified_name(),
             period_start_ns=self._now_ns())
 
-        self._wheel_loads_pub = self.create_publisher(WheelLoads, 'wheel_loads', OUTPUT_QOS)
-        self._traction_state_pub = self.create_publisher(TractionState, 'traction_state',
-                                                         OUTPUT_QOS)
-        self._torque_cap_pub = self.create_publisher(TorqueCap, 'torque_cap', OUTPUT_QOS)
+        self._output_pubs = {
+            output.topic: self.create_publisher(OUTPUT_MESSAGE_TYPES[output.type_name],
+                                                output.topic, OUTPUT_QOS)
+            for output in OUTPUTS}
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                       DIAGNOSTICS_QOS)
         # The standard qos_overrides.<topic>.subscription.{depth,history,reliability}
@@ -197,11 +189,9 @@ class TractEstimatorNode(Node):
         self._diagnostics.on_input(InputName.WHEEL_SPEEDS, now_ns)
         with self._lock:
             output = self._estimator.on_wheel_speeds(wheel_speed_sample(msg, now_ns))
-        header = output_header(output, msg.header.frame_id)
-        # The cap first: it is what a torque controller waits for.
-        self._torque_cap_pub.publish(torque_cap_msg(output, header))
-        self._traction_state_pub.publish(traction_state_msg(output, header))
-        self._wheel_loads_pub.publish(wheel_loads_msg(output, header))
+        # In OUTPUTS order: the cap first, it is what a torque controller waits for.
+        for topic, message in output_messages(output.record, msg.header.frame_id):
+            self._output_pubs[topic.topic].publish(message)
         self._diagnostics.on_output(output)
 
     def _report(self) -> None:

@@ -13,10 +13,10 @@ from tract_estimator.runtime.estimator import (
     GearSample,
     InputName,
     InputStats,
-    Status,
     TorqueSample,
     WheelSpeedSample,
 )
+from tract_estimator.runtime.outputs import OutputRecord, Status, WheelQuad
 
 __all__ = [
     'Estimator',
@@ -25,7 +25,9 @@ __all__ = [
     'GearSample',
     'InputName',
     'InputStats',
+    'OutputRecord',
     'Status',
     'TorqueSample',
+    'WheelQuad',
     'WheelSpeedSample',
 ]

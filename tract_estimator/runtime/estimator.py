@@ -20,21 +20,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from enum import IntEnum, StrEnum
+from enum import StrEnum
 
 from tract_estimator.core.driveline import unknown_gear_message
 from tract_estimator.core.estimate import Estimate, evaluate
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import TractionParams, check_positive
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS
-
-
-class Status(IntEnum):
-    """Status of an output; values are those of ``TractionState.msg``."""
-
-    OK = 0
-    STALE = 1
-    INVALID = 2
+from tract_estimator.runtime.outputs import OutputRecord, Status, WheelQuad
 
 
 class InputName(StrEnum):
@@ -52,6 +45,11 @@ class TorqueSample:
     stamp_ns: int
     torque_nm: float
 
+    @property
+    def values(self) -> tuple[float]:
+        """The sample's value, as its message's fields: ``(torque_nm,)``."""
+        return (self.torque_nm,)
+
 
 @dataclass(frozen=True, slots=True)
 class GearSample:
@@ -60,13 +58,23 @@ class GearSample:
     stamp_ns: int
     gear: int
 
+    @property
+    def values(self) -> tuple[int]:
+        """The sample's value, as its message's fields: ``(gear,)``."""
+        return (self.gear,)
+
 
 @dataclass(frozen=True, slots=True)
 class WheelSpeedSample:
     """Wheel speeds [rad/s], front_left, front_right, rear_left, rear_right, at ``stamp_ns``."""
 
     stamp_ns: int
-    wheel_speeds_radps: tuple[float, float, float, float]
+    wheel_speeds_radps: WheelQuad
+
+    @property
+    def values(self) -> WheelQuad:
+        """The sample's values, as its message's fields: front_left .. rear_right [rad/s]."""
+        return self.wheel_speeds_radps
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,29 +146,23 @@ class InputStats:
 
 @dataclass(frozen=True, slots=True)
 class EstimatorOutput:
-    """What is published for one wheel-speed sample.
+    """The estimator's answer to one wheel-speed sample.
 
     Attributes:
-        stamp_ns: Stamp of the wheel-speed sample [ns].
-        status: OK, STALE or INVALID.
+        record: What is published (:class:`~tract_estimator.runtime.outputs.OutputRecord`).
         reasons: Why the status is not OK, one phrase per input (empty when OK).
-        estimate: The core's evaluation from the latest accepted inputs.
-        engine_torque_nm: The torque the estimate used [N m].
-        gear: The gear the estimate used.
-        torque_cap_nm: The published cap [N m]: the estimate's, or the fallback when STALE.
-        cap_active: Whether the torque exceeds the published cap.
-        friction_coefficient: The mu used.
+        estimate: The core's evaluation from the latest accepted inputs, with what the record
+            does not carry (the binding constraint, the transmitted force).
     """
 
-    stamp_ns: int
-    status: Status
+    record: OutputRecord
     reasons: tuple[str, ...]
     estimate: Estimate
-    engine_torque_nm: float
-    gear: int
-    torque_cap_nm: float
-    cap_active: bool
-    friction_coefficient: float
+
+    @property
+    def status(self) -> Status:
+        """The record's status."""
+        return self.record.status
 
 
 @dataclass(slots=True)
@@ -272,7 +274,10 @@ class Estimator:
             status, reasons, cap = Status.INVALID, tuple(invalid), estimate.torque_cap_nm
         else:
             status, reasons, cap = Status.OK, (), estimate.torque_cap_nm
-        return EstimatorOutput(stamp_ns=stamp_ns, status=status, reasons=reasons,
-                               estimate=estimate, engine_torque_nm=torque, gear=gear,
-                               torque_cap_nm=cap, cap_active=torque > cap,
-                               friction_coefficient=mu)
+        record = OutputRecord(
+            stamp_ns=stamp_ns, status=status, wheel_loads_n=estimate.loads.as_tuple(),
+            drive_force_n=estimate.drive_force_n, traction_limit_n=estimate.limit.force_n,
+            margin=estimate.margin, speed_mps=estimate.speed_mps, accel_mps2=estimate.accel_mps2,
+            friction_coefficient=mu, slip_ratio=estimate.slip_ratio, torque_cap_nm=cap,
+            cap_active=torque > cap, engine_torque_nm=torque, gear=gear)
+        return EstimatorOutput(record=record, reasons=reasons, estimate=estimate)

@@ -1,0 +1,98 @@
+"""The layouts and the output field table against the generated messages, and round trips."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from tract_estimator.messages.cdr import decode
+from tract_estimator.messages.layouts import LAYOUTS, Primitive, layout_of
+from tract_estimator.messages.outputs import (
+    OUTPUTS,
+    encode_outputs,
+    message_columns,
+    record_from_values,
+)
+from tract_estimator.messages.topics import OUTPUT_TOPICS, TRUTH_TOPICS
+from tract_estimator.runtime import OutputRecord, Status
+
+_ROS_TYPES = {Primitive.FLOAT64: 'double', Primitive.INT8: 'int8', Primitive.UINT8: 'uint8',
+              Primitive.BOOL: 'boolean'}
+
+
+@pytest.mark.parametrize('type_name', sorted(LAYOUTS))
+def test_layout_is_the_generated_message(type_name: str) -> None:
+    """Each layout lists exactly the generated message's fields after the header, in order."""
+    module = pytest.importorskip('tract_estimator_msgs.msg')
+    message_type = getattr(module, type_name.rsplit('/', 1)[-1])
+    generated = list(message_type.get_fields_and_field_types().items())
+    assert generated[0] == ('header', 'std_msgs/Header')
+    ours = [(field.name, _ROS_TYPES[field.primitive] + (f'[{field.count}]' if field.count > 1
+                                                         else ''))
+            for field in LAYOUTS[type_name].fields]
+    assert generated[1:] == ours
+
+
+def test_layout_of_accepts_both_type_name_forms() -> None:
+    """``pkg/Type`` and ``pkg/msg/Type`` name the same layout; other types have none."""
+    assert layout_of('tract_estimator_msgs/TorqueCap') is LAYOUTS[
+        'tract_estimator_msgs/msg/TorqueCap']
+    assert layout_of('std_msgs/msg/Float64') is None
+
+
+def test_output_table_covers_every_field_and_attribute_once() -> None:
+    """Each output message field is in the table once, in order; each attribute in one field."""
+    assert {output.topic: output.type_name for output in OUTPUTS} == OUTPUT_TOPICS
+    carried: list[tuple[str, int | None]] = []
+    for output in OUTPUTS:
+        assert [field.message_field for field in output.fields] == [
+            field.name for field in output.layout.fields]
+        for field, layout_field in zip(output.fields, output.layout.fields, strict=True):
+            assert len(field.columns) == layout_field.count
+            carried.append((field.attribute, field.index))
+    assert len(carried) == len(set(carried))
+    unpublished = {'stamp_ns', 'engine_torque_nm', 'gear'}
+    attributes = {field.name for field in dataclasses.fields(OutputRecord)} - unpublished
+    assert {attribute for attribute, _ in carried} == attributes
+
+
+def test_truth_tables_share_the_outputs_columns() -> None:
+    """A truth topic's columns are those of the output of the same type."""
+    assert message_columns(TRUTH_TOPICS['truth/wheel_loads']) == (
+        'front_left_n', 'front_right_n', 'rear_left_n', 'rear_right_n')
+    assert 'slip_ratio_rear_right' in message_columns(TRUTH_TOPICS['truth/traction_state'])
+
+
+_finite = st.floats(allow_nan=False, width=64)
+_quads = st.tuples(_finite, _finite, _finite, _finite)
+
+
+@given(loads=_quads, slip=_quads, scalars=st.lists(_finite, min_size=7, max_size=7),
+       status=st.sampled_from(list(Status)), active=st.booleans(),
+       stamp=st.integers(min_value=0, max_value=2**31 * 10**9 - 1),
+       frame=st.text(max_size=12))
+def test_record_survives_cdr(loads: tuple[float, float, float, float],
+                             slip: tuple[float, float, float, float], scalars: list[float],
+                             status: Status, active: bool, stamp: int, frame: str) -> None:
+    """encode_outputs, decode and record_from_values give back the same record, bit for bit."""
+    record = OutputRecord(
+        stamp_ns=stamp, status=status, wheel_loads_n=loads, drive_force_n=scalars[0],
+        traction_limit_n=scalars[1], margin=scalars[2], speed_mps=scalars[3],
+        accel_mps2=scalars[4], friction_coefficient=scalars[5], slip_ratio=slip,
+        torque_cap_nm=scalars[6], cap_active=active, engine_torque_nm=12.0, gear=2)
+    encoded = encode_outputs(record, frame)
+    assert list(encoded) == [output.topic for output in OUTPUTS]
+    values = {}
+    for output in OUTPUTS:
+        decoded = decode(output.layout, encoded[output.topic])
+        assert decoded is not None
+        header, values[output.topic] = decoded
+        assert (header.stamp_ns, header.frame_id) == (stamp, frame)
+    again = record_from_values(values, stamp_ns=stamp, engine_torque_nm=12.0, gear=2)
+    assert again == record
+    assert all(math.copysign(1.0, a) == math.copysign(1.0, b)
+               for a, b in zip(again.wheel_loads_n, record.wheel_loads_n, strict=True))

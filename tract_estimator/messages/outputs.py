@@ -1,0 +1,184 @@
+"""The estimator's output topics, field by field: the one table every output is derived from.
+
+:data:`OUTPUTS` says, for each output topic, which attribute of
+:class:`~tract_estimator.runtime.outputs.OutputRecord` each message field carries and under
+which CSV column it appears. From it come the CDR bytes of the outputs (:func:`encode_outputs`,
+used by offline replay, the simulator's and the prototype's bags), the record back from a live
+node's messages (:func:`record_from_values`), the node's rclpy messages
+(:mod:`tract_estimator.ros.conversions`), the CSV columns and the plots
+(:mod:`tract_estimator.replay.tables`). A new output field is one line here (and one in the
+``.msg`` file and :mod:`tract_estimator.messages.layouts`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from tract_estimator.messages.cdr import Value, encode
+from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
+from tract_estimator.messages.topics import TORQUE_CAP_TYPE, TRACTION_STATE_TYPE, WHEEL_LOADS_TYPE
+from tract_estimator.runtime.outputs import OutputRecord, Status
+
+WHEEL_NAMES = ('front_left', 'front_right', 'rear_left', 'rear_right')
+"""Wheel order of every per-wheel value (as :data:`tract_estimator.core.loads.WHEEL_NAMES`)."""
+
+
+@dataclass(frozen=True, slots=True)
+class OutputField:
+    """One message field of an output topic and the record attribute it carries.
+
+    Attributes:
+        message_field: Field name in the message.
+        attribute: :class:`OutputRecord` attribute.
+        index: Element of a per-wheel attribute for a scalar field (``front_left`` is
+            ``wheel_loads_n[0]``); None when the field is the whole attribute (a scalar, or
+            a fixed-size array such as ``slip_ratio``).
+        columns: CSV column names, one per value the field has.
+    """
+
+    message_field: str
+    attribute: str
+    index: int | None
+    columns: tuple[str, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class OutputTopic:
+    """One output topic of the estimator.
+
+    Attributes:
+        topic: Relative topic name.
+        type_name: Message type, ``pkg/msg/Type``.
+        fields: The message's fields in layout order.
+        record_columns: Record attributes that are not in the message but are shown beside
+            it in this topic's CSV table (the torque and gear the cap was computed for).
+    """
+
+    topic: str
+    type_name: str
+    fields: tuple[OutputField, ...]
+    record_columns: tuple[str, ...] = ()
+
+    @property
+    def layout(self) -> MessageLayout:
+        """The message's layout."""
+        return LAYOUTS[self.type_name]
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        """The CSV columns of this topic's table: record columns, then the message's."""
+        return (*self.record_columns,
+                *(column for field in self.fields for column in field.columns))
+
+    def values(self, record: OutputRecord) -> tuple[Value, ...]:
+        """The message's field values for ``record``, flat in layout order."""
+        flat: list[Value] = []
+        for field in self.fields:
+            value = getattr(record, field.attribute)
+            if field.index is not None:
+                flat.append(value[field.index])
+            elif isinstance(value, tuple):
+                flat.extend(value)
+            else:
+                flat.append(value)
+        return tuple(flat)
+
+
+def _wheel_fields(attribute: str, unit: str) -> tuple[OutputField, ...]:
+    return tuple(OutputField(wheel, attribute, index, (f'{wheel}_{unit}',))
+                 for index, wheel in enumerate(WHEEL_NAMES))
+
+
+def _scalar(name: str) -> OutputField:
+    return OutputField(name, name, None, (name,))
+
+
+TORQUE_CAP = OutputTopic('torque_cap', TORQUE_CAP_TYPE, (
+    OutputField('max_torque_nm', 'torque_cap_nm', None, ('max_torque_nm',)),
+    OutputField('active', 'cap_active', None, ('active',)),
+), record_columns=('engine_torque_nm', 'gear'))
+TRACTION_STATE = OutputTopic('traction_state', TRACTION_STATE_TYPE, (
+    _scalar('drive_force_n'), _scalar('traction_limit_n'), _scalar('margin'),
+    _scalar('speed_mps'), _scalar('accel_mps2'), _scalar('friction_coefficient'),
+    OutputField('slip_ratio', 'slip_ratio', None,
+                tuple(f'slip_ratio_{wheel}' for wheel in WHEEL_NAMES)),
+    _scalar('status'),
+))
+WHEEL_LOADS = OutputTopic('wheel_loads', WHEEL_LOADS_TYPE, _wheel_fields('wheel_loads_n', 'n'))
+
+OUTPUTS: tuple[OutputTopic, ...] = (TORQUE_CAP, TRACTION_STATE, WHEEL_LOADS)
+"""Every output topic, in the order the node publishes them (the cap first: it is what a
+torque controller waits for)."""
+
+OUTPUTS_BY_TOPIC: dict[str, OutputTopic] = {output.topic: output for output in OUTPUTS}
+"""The output topics by relative name."""
+
+
+def message_columns(type_name: str) -> tuple[str, ...]:
+    """CSV columns of a message of one of our types, as an output topic of that type names them.
+
+    Truth topics (``truth/wheel_loads``) share their tables' columns with the outputs of the
+    same type; a type no output has is named by its fields (arrays by field and wheel).
+    """
+    for output in OUTPUTS:
+        if output.type_name == type_name:
+            return tuple(column for field in output.fields for column in field.columns)
+    columns: list[str] = []
+    for field in LAYOUTS[type_name].fields:
+        if field.count == len(WHEEL_NAMES):
+            columns.extend(f'{field.name}_{wheel}' for wheel in WHEEL_NAMES)
+        elif field.count > 1:
+            columns.extend(f'{field.name}_{index}' for index in range(field.count))
+        else:
+            columns.append(field.name)
+    return tuple(columns)
+
+
+def encode_outputs(record: OutputRecord, frame_id: str) -> dict[str, bytes]:
+    """The CDR message of every output topic for ``record``, by relative topic name.
+
+    Each is stamped with the record's stamp and ``frame_id`` (that of the wheel speeds).
+    """
+    stamp = record.stamp_ns
+    return {output.topic: encode(output.layout, stamp, frame_id, output.values(record))
+            for output in OUTPUTS}
+
+
+_CONVERTERS: dict[str, Callable[[Value], Any]] = {'status': lambda value: Status(int(value)),
+                                                 'cap_active': bool}
+"""How a decoded value becomes its record attribute, where not by ``float``."""
+
+
+def record_from_values(values: Mapping[str, Sequence[Value]], *, stamp_ns: int,
+                       engine_torque_nm: float, gear: int) -> OutputRecord:
+    """The record that a set of output messages describes.
+
+    Args:
+        values: Each output topic's flat field values (as :func:`~messages.cdr.decode` gives
+            them), by relative topic name.
+        stamp_ns: Their common stamp [ns].
+        engine_torque_nm: The torque the estimate used (not published: the sender's) [N m].
+        gear: The gear the estimate used (likewise).
+    """
+    attributes: dict[str, Any] = {'stamp_ns': stamp_ns, 'engine_torque_nm': engine_torque_nm,
+                                  'gear': gear}
+    wheels: dict[str, list[float]] = {}
+    for output in OUTPUTS:
+        flat = values[output.topic]
+        position = 0
+        for field in output.fields:
+            width = len(field.columns)
+            if field.index is not None:
+                wheels.setdefault(field.attribute, [0.0] * len(WHEEL_NAMES))[field.index] = (
+                    float(flat[position]))
+            elif width > 1:
+                attributes[field.attribute] = tuple(
+                    float(value) for value in flat[position:position + width])
+            else:
+                convert = _CONVERTERS.get(field.attribute, float)
+                attributes[field.attribute] = convert(flat[position])
+            position += width
+    attributes.update((name, tuple(quad)) for name, quad in wheels.items())
+    return OutputRecord(**attributes)
