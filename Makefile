@@ -39,10 +39,12 @@ AMENT_PACKAGES := $(VENV)/share/ament_index/resource_index/packages
 
 .PHONY: help setup demo test lint typecheck pytest clean distclean
 
-# `make bags` and `make bags-expected` regenerate the scenario bags with this venv's tract.
+# `make bags` and `make bags-expected` regenerate the scenario bags with this venv's tract,
+# `make independent-bags` those of bags/independent/ with this venv's Python.
 TRACT := $(VENV)/bin/tract
+INDEPENDENT_PYTHON := $(VENV_PYTHON)
 include mk/bags.mk
-bags bags-expected: setup
+bags bags-expected independent-bags: setup
 
 # The demonstration: a scenario with wheelspin replayed through the live node process.
 DEMO_BAG := bags/rwd_wet_open.mcap
@@ -53,6 +55,7 @@ help:
 	@echo 'make demo       replay $(DEMO_BAG) through the live node: out/demo.mcap, out/demo.png'
 	@echo 'make test       setup, then ruff, mypy and pytest'
 	@echo 'make bags       regenerate the scenario bags in bags/ (byte-identical)'
+	@echo 'make independent-bags  regenerate bags/independent/ (CommonRoad multi-body model)'
 	@echo 'make clean      remove build/ and out/'
 	@echo 'make distclean  remove build/, out/ and .venv/'
 
