@@ -135,3 +135,21 @@ def test_awd_speed_under_engine_braking_takes_the_fastest_wheel() -> None:
     batch = evaluate_batch(awd, engine_torque_nm=[100.0, -100.0], gear=[2, 2],
                            wheel_speeds_radps=[speeds, speeds])
     assert_allclose(batch.speed_mps, [27.0 * radius, 30.0 * radius])
+
+
+def test_awd_reverse_drive_takes_the_slowest_wheel() -> None:
+    """Reverse with positive torque drives backwards: the slowest wheel, so the spin shows.
+
+    Reverse, +100 N m, wheels -10, -10, -12, -12 rad/s: the speed is -10 r (it was -12 r when
+    torque times gear direction was taken for engine braking), and the rear wheels slip.
+    """
+    awd = VehicleModel.from_params(load_params(CONFIG_DIR / 'modern_awd.yaml'))
+    speeds = (-10.0, -10.0, -12.0, -12.0)
+    radius = awd.tire_radius_m
+    driving = evaluate(awd, engine_torque_nm=100.0, gear=-1, wheel_speeds_radps=speeds)
+    assert_allclose(driving.speed_mps, -10.0 * radius)
+    assert driving.slip_ratio[2] < -0.1  # the rear wheels spin backwards
+    braking = evaluate(awd, engine_torque_nm=-100.0, gear=-1, wheel_speeds_radps=speeds)
+    assert_allclose(braking.speed_mps, -12.0 * radius)
+    neutral = evaluate(awd, engine_torque_nm=-100.0, gear=0, wheel_speeds_radps=speeds)
+    assert_allclose(neutral.speed_mps, -10.0 * radius)

@@ -132,7 +132,7 @@ def evaluate_batch(model: VehicleModel, *, engine_torque_nm: npt.ArrayLike,
     radius, mass_t = model.tire_radius_m, model.translating_mass_kg
 
     speed = _vehicle_speed(model.params.drivetrain.layout, speeds, radius,
-                           torque * gear_direction < 0.0)
+                           (gear_direction != 0.0) & (torque < 0.0))
     magnitude = np.abs(speed)
     travel = np.where(magnitude >= STANDSTILL_SPEED_MPS, np.sign(speed),
                       np.where(gear_direction != 0.0, gear_direction, 1.0))
