@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/WheelLoads.msg"
   "msg/TractionState.msg"
   "msg/TorqueCap.msg"
+  "msg/FrictionEstimate.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -684,6 +684,11 @@ class EstimatorVehicle:
             the track plus the auxiliary torsion stiffness (tires in series left out).
         roll_stiffness_rear_nm_per_rad: ``K_sr T_r^2 / 2 + K_tsr``.
         wheel_inertia_kgm2: ``I_y_w``.
+        pitch_frequency_hz: The sprung mass's pitch mode, ``sqrt(K_theta / I_y_s) / (2 pi)``
+            with ``K_theta = 2 k_f a^2 + 2 k_r b^2`` and ``k`` each wheel's spring in series
+            with its tire (``K_s K_zt / (K_s + K_zt)``).
+        pitch_damping_ratio: ``C_theta / (2 sqrt(K_theta I_y_s))`` with the dampers'
+            ``C_theta = 2 K_sdf a^2 + 2 K_sdr b^2``.
         layout: ``rwd`` when ``T_se`` is 0, ``fwd`` when it is 1.
         friction_dry: ``p_dx1``, the tire's dry peak mu.
     """
@@ -698,6 +703,8 @@ class EstimatorVehicle:
     roll_stiffness_front_nm_per_rad: float
     roll_stiffness_rear_nm_per_rad: float
     wheel_inertia_kgm2: float
+    pitch_frequency_hz: float
+    pitch_damping_ratio: float
     layout: str
     friction_dry: float
 
@@ -708,6 +715,10 @@ class EstimatorVehicle:
         front, rear = static_axle_loads_n(model)
         if model.T_se not in (0, 1):
             raise ValueError(f'T_se = {model.T_se}: only rear (0) or front (1) drive')
+        spring_front = model.K_sf * model.K_zt / (model.K_sf + model.K_zt)
+        spring_rear = model.K_sr * model.K_zt / (model.K_sr + model.K_zt)
+        pitch_stiffness = 2.0 * (spring_front * model.a**2 + spring_rear * model.b**2)
+        pitch_damping = 2.0 * (model.K_sdf * model.a**2 + model.K_sdr * model.b**2)
         return cls(
             mass_kg=model.m, wheelbase_m=wheelbase,
             cg_to_front_axle_m=wheelbase * rear / (front + rear),
@@ -715,7 +726,11 @@ class EstimatorVehicle:
             track_front_m=model.T_f, track_rear_m=model.T_r, tire_radius_m=model.R_w,
             roll_stiffness_front_nm_per_rad=model.K_sf * model.T_f**2 / 2.0 + model.K_tsf,
             roll_stiffness_rear_nm_per_rad=model.K_sr * model.T_r**2 / 2.0 + model.K_tsr,
-            wheel_inertia_kgm2=model.I_y_w, layout='fwd' if model.T_se == 1 else 'rwd',
+            wheel_inertia_kgm2=model.I_y_w,
+            pitch_frequency_hz=math.sqrt(pitch_stiffness / model.I_y_s) / (2.0 * math.pi),
+            pitch_damping_ratio=pitch_damping / (2.0 * math.sqrt(pitch_stiffness
+                                                                  * model.I_y_s)),
+            layout='fwd' if model.T_se == 1 else 'rwd',
             friction_dry=float(model.tire.p_dx1))
 
 
@@ -759,6 +774,10 @@ def parameter_file(scenario: Scenario) -> str:
         _entry(6, 'roll_stiffness_rear_nm_per_rad',
                _number(vehicle.roll_stiffness_rear_nm_per_rad), 'K_sr T_r^2 / 2 + K_tsr'),
         _entry(6, 'wheel_inertia_kgm2', _number(vehicle.wheel_inertia_kgm2), 'I_y_w'),
+        _entry(6, 'pitch_frequency_hz', _number(vehicle.pitch_frequency_hz),
+               'sqrt(K_theta / I_y_s) / 2 pi'),
+        _entry(6, 'pitch_damping_ratio', _number(vehicle.pitch_damping_ratio),
+               'C_theta / 2 sqrt(K_theta I_y_s)'),
         '    drivetrain:',
         _entry(6, 'layout', vehicle.layout, f'T_se = {_number(float(model.T_se))}'),
         _entry(6, 'front_axle', 'independent'),

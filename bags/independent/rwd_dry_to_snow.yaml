@@ -16,6 +16,8 @@
       roll_stiffness_front_nm_per_rad: 16600.79 # K_sf T_f^2 / 2 + K_tsf
       roll_stiffness_rear_nm_per_rad: 15621.75 # K_sr T_r^2 / 2 + K_tsr
       wheel_inertia_kgm2: 1.7           # I_y_w
+      pitch_frequency_hz: 1.435302      # sqrt(K_theta / I_y_s) / 2 pi
+      pitch_damping_ratio: 0.4054808    # C_theta / 2 sqrt(K_theta I_y_s)
     drivetrain:
       layout: rwd                       # T_se = 0.0
       front_axle: independent

@@ -13,7 +13,9 @@ from tract_estimator.config.estimator_settings import (
     load_settings,
     settings_from_flat,
 )
+from tract_estimator.config.parameter_schema import ParameterKind
 from tract_estimator.core.errors import ParameterError
+from tract_estimator.core.friction import FrictionMode, FrictionSettings
 from tract_estimator.runtime import EstimatorSettings
 
 REPO = Path(__file__).resolve().parents[2]
@@ -26,13 +28,33 @@ def _with_estimator(tmp_path: Path, lines: str) -> Path:
     return path
 
 
-def test_table_mirrors_the_settings_dataclass() -> None:
-    """One DOUBLE parameter per EstimatorSettings field, named estimator.<field>, same default."""
+def test_table_mirrors_the_settings_dataclasses() -> None:
+    """One parameter per EstimatorSettings and FrictionSettings field, same names and defaults."""
     defaults = EstimatorSettings()
     assert [spec.name for spec in ESTIMATOR_PARAMETERS] == [
-        f'estimator.{item.name}' for item in fields(EstimatorSettings)]
+        *(f'estimator.{item.name}' for item in fields(EstimatorSettings)
+          if item.name != 'friction'),
+        *(f'estimator.friction.{item.name}' for item in fields(FrictionSettings))]
     for spec in ESTIMATOR_PARAMETERS:
-        assert spec.default == getattr(defaults, spec.name.split('.', 1)[1])
+        group, _, name = spec.name.rpartition('.')
+        owner = defaults.friction if group == 'estimator.friction' else defaults
+        assert spec.default == getattr(owner, name)
+        if spec.kind is ParameterKind.DOUBLE and group == 'estimator.friction':
+            assert spec.range is not None and isinstance(spec.default, float)
+            assert spec.range[0] <= spec.default <= spec.range[1]
+
+
+def test_friction_settings_are_read_and_checked() -> None:
+    """estimator.friction.mode picks the mode; a value out of range names the parameter."""
+    settings = settings_from_flat({'estimator.friction.mode': 'fixed',
+                                   'estimator.friction.relaxation_time_s': 2.0})
+    assert settings.friction == FrictionSettings(mode=FrictionMode.FIXED, relaxation_time_s=2.0)
+    with pytest.raises(ParameterError) as caught:
+        settings_from_flat({'estimator.friction.mode': 'guess',
+                            'estimator.friction.peak_slip': 50.0})
+    assert caught.value.problems == [
+        "estimator.friction.mode = 'guess': must be one of online | fixed",
+        'estimator.friction.peak_slip = 50.0: must be in [0.01, 10]']
 
 
 def test_missing_keys_take_the_defaults_and_other_groups_are_ignored() -> None:

@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from tract_estimator.core.friction import FrictionSource
 from tract_estimator.messages.cdr import decode
 from tract_estimator.messages.layouts import LAYOUTS, Primitive, layout_of
 from tract_estimator.messages.outputs import (
@@ -54,7 +55,9 @@ def test_output_table_covers_every_field_and_attribute_once() -> None:
         for field, layout_field in zip(output.fields, output.layout.fields, strict=True):
             assert len(field.columns) == layout_field.count
             carried.append((field.attribute, field.index))
-    assert len(carried) == len(set(carried))
+    # TractionState and FrictionEstimate both carry the friction coefficient in use.
+    assert len(carried) == len(set(carried)) + 1
+    assert carried.count(('friction_coefficient', None)) == 2
     unpublished = {'stamp_ns', 'engine_torque_nm', 'gear'}
     attributes = {field.name for field in dataclasses.fields(OutputRecord)} - unpublished
     assert {attribute for attribute, _ in carried} == attributes
@@ -73,17 +76,21 @@ _quads = st.tuples(_finite, _finite, _finite, _finite)
 
 @given(loads=_quads, slip=_quads, scalars=st.lists(_finite, min_size=7, max_size=7),
        status=st.sampled_from(list(Status)), active=st.booleans(),
+       source=st.sampled_from(list(FrictionSource)),
        stamp=st.integers(min_value=0, max_value=2**31 * 10**9 - 1),
        frame=st.text(max_size=12))
 def test_record_survives_cdr(loads: tuple[float, float, float, float],
                              slip: tuple[float, float, float, float], scalars: list[float],
-                             status: Status, active: bool, stamp: int, frame: str) -> None:
+                             status: Status, active: bool, source: FrictionSource, stamp: int,
+                             frame: str) -> None:
     """encode_outputs, decode and record_from_values give back the same record, bit for bit."""
     record = OutputRecord(
         stamp_ns=stamp, status=status, wheel_loads_n=loads, drive_force_n=scalars[0],
         traction_limit_n=scalars[1], margin=scalars[2], speed_mps=scalars[3],
         accel_mps2=scalars[4], friction_coefficient=scalars[5], slip_ratio=slip,
-        torque_cap_nm=scalars[6], cap_active=active, engine_torque_nm=12.0, gear=2)
+        torque_cap_nm=scalars[6], cap_active=active, engine_torque_nm=12.0, gear=2,
+        friction_std=scalars[0], friction_lower_bound=scalars[1],
+        friction_utilization=scalars[2], friction_source=source)
     encoded = encode_outputs(record, frame)
     assert list(encoded) == [output.topic for output in OUTPUTS]
     values = {}

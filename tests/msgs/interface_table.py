@@ -53,11 +53,20 @@ MESSAGE_FIELDS: dict[str, tuple[tuple[str, str], ...]] = {
         ('max_torque_nm', 'float64'),
         ('active', 'bool'),
     ),
+    'FrictionEstimate': (
+        ('header', 'std_msgs/Header'),
+        ('friction_coefficient', 'float64'),
+        ('friction_std', 'float64'),
+        ('lower_bound', 'float64'),
+        ('utilization', 'float64'),
+        ('source', 'uint8'),
+    ),
 }
 
 MESSAGE_CONSTANTS: dict[str, dict[str, int]] = {
     'GearState': {'NEUTRAL': 0, 'REVERSE': -1},
     'TractionState': {'STATUS_OK': 0, 'STATUS_STALE': 1, 'STATUS_INVALID': 2},
+    'FrictionEstimate': {'SOURCE_PRIOR': 0, 'SOURCE_LOWER_BOUND': 1, 'SOURCE_PEAK': 2},
 }
 
 # Three input messages must keep decoding from recorded bags: no fields may be added to them.
@@ -89,6 +98,7 @@ TOPICS = (
     Topic('wheel_loads', 'WheelLoads', 'out', 'reliable_last_1'),
     Topic('traction_state', 'TractionState', 'out', 'reliable_last_1'),
     Topic('torque_cap', 'TorqueCap', 'out', 'reliable_last_1'),
+    Topic('friction_estimate', 'FrictionEstimate', 'out', 'reliable_last_1'),
 )
 
 # How rosidl's Python classes spell the .msg types (``get_fields_and_field_types()``).

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from pathlib import Path
 
+from tract_estimator.core.friction import FrictionMode
 from tract_estimator.prototype import (
     BUILTIN_CONTROLLERS,
     PrototypeScenario,
@@ -24,18 +26,27 @@ def configuration(scenario: PrototypeScenario) -> PrototypeConfiguration:
 
 
 @functools.cache
-def scenario_run(name: str, controller: str, duration_s: float | None = None) -> ClosedLoopRun:
-    """A built-in controller's in-process run of a scenario (cut at ``duration_s`` if given)."""
+def scenario_run(name: str, controller: str, duration_s: float | None = None,
+                 friction: FrictionMode | None = None) -> ClosedLoopRun:
+    """A built-in controller's in-process run of a scenario (cut at ``duration_s`` if given).
+
+    ``friction`` overrides the parameter file's ``estimator.friction.mode``.
+    """
     scenario = with_duration(prototype_scenario(name), duration_s)
     config = configuration(scenario)
+    settings = config.estimator
+    if friction is not None:
+        settings = dataclasses.replace(
+            settings, friction=dataclasses.replace(settings.friction, mode=friction))
     return run_closed_loop(scenario, config.params,
                            BUILTIN_CONTROLLERS[controller](config.controller), label=controller,
-                           link=InProcessLink(config.params, config.estimator))
+                           link=InProcessLink(config.params, settings))
 
 
-def metrics(name: str, controller: str, duration_s: float | None = None) -> LaunchMetrics:
+def metrics(name: str, controller: str, duration_s: float | None = None,
+            friction: FrictionMode | None = None) -> LaunchMetrics:
     """The launch metrics of :func:`scenario_run`."""
-    run = scenario_run(name, controller, duration_s)
+    run = scenario_run(name, controller, duration_s, friction)
     return launch_metrics(run, target_slip=configuration(run.scenario).controller.target_slip)
 
 

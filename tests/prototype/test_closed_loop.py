@@ -9,6 +9,7 @@ import pytest
 
 from tract_estimator.bag.mcap_bag import BagReader
 from tract_estimator.config.params_file import load_params
+from tract_estimator.core.friction import FrictionMode
 from tract_estimator.core.limits import traction_limit
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.prototype import (
@@ -55,10 +56,31 @@ def test_cap_slip_holds_the_target_slip(name: str) -> None:
     assert metrics(name, 'cap+slip').time_to_target_s is not None
 
 
-def test_cap_alone_spins_when_mu_is_overestimated() -> None:
-    """With mu believed 0.15 on a 0.1 road the cap lets the wheels spin; the slip trim does not."""
-    assert metrics('rwd_ice_optimistic', 'cap', SHORT_S).peak_slip > 1.0
-    assert metrics('rwd_ice_optimistic', 'cap+slip', SHORT_S).peak_slip < 0.25
+def test_cap_alone_spins_when_a_fixed_mu_is_overestimated() -> None:
+    """With mu fixed at 0.15 on a 0.1 road the cap lets the wheels spin; the slip trim does not."""
+    fixed = FrictionMode.FIXED
+    assert metrics('rwd_ice_optimistic', 'cap', SHORT_S, fixed).peak_slip > 1.0
+    assert metrics('rwd_ice_optimistic', 'cap+slip', SHORT_S, fixed).peak_slip < 0.25
+
+
+def test_online_friction_keeps_the_cap_alone_off_the_spin() -> None:
+    """Believed 0.15, true 0.1: the online estimate finds the road and the cap alone holds it."""
+    online = metrics('rwd_ice_optimistic', 'cap')
+    assert online.peak_slip < 0.3
+    assert online.mean_slip < 0.15
+    assert online.time_to_target_s is not None
+
+
+@pytest.mark.parametrize('name', ['rwd_dry', 'rwd_wet', 'rwd_ice', 'rwd_ice_optimistic',
+                                  'fwd_ice'])
+def test_online_friction_costs_cap_slip_nothing(name: str) -> None:
+    """cap+slip with the online estimate is no worse than with the fixed mu, on every scenario."""
+    online, fixed = metrics(name, 'cap+slip'), metrics(name, 'cap+slip',
+                                                         friction=FrictionMode.FIXED)
+    assert online.peak_slip <= fixed.peak_slip + 0.01
+    assert online.mean_slip <= fixed.mean_slip + 0.01
+    assert online.time_to_target_s is not None and fixed.time_to_target_s is not None
+    assert online.time_to_target_s <= 1.01 * fixed.time_to_target_s
 
 
 def test_cap_costs_under_one_percent_on_dry() -> None:

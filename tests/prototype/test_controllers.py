@@ -7,6 +7,7 @@ import sys
 
 import pytest
 
+from tract_estimator.core.friction import FrictionSource
 from tract_estimator.prototype import (
     BUILTIN_CONTROLLERS,
     CapLimiter,
@@ -34,7 +35,9 @@ def _inputs(*, driver_nm: float = 200.0, cap_nm: float = 100.0, slip: float = 0.
         torque_cap_nm=cap_nm, cap_active=driver_nm > cap_nm, drive_force_n=0.0,
         traction_limit_n=4000.0, margin=0.0, speed_mps=5.0, accel_mps2=0.0,
         friction_coefficient=0.5, slip_ratio=(0.0, 0.0, slip, 0.5 * slip),
-        wheel_loads_n=(4000.0, 4000.0, 4000.0, 4000.0))
+        wheel_loads_n=(4000.0, 4000.0, 4000.0, 4000.0), friction_std=0.05,
+        friction_lower_bound=0.3, friction_utilization=0.5,
+        friction_source=FrictionSource.PRIOR)
     return ControlInput(time_s=1.0, period_s=period_s, driver_torque_nm=driver_nm, gear=1,
                         wheel_speeds_radps=(15.0, 15.0, 16.0, 15.5), driven_wheels=RWD,
                         state=state)

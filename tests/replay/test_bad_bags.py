@@ -219,9 +219,12 @@ def test_cli_writes_csv_plot_and_json(tract: TractRunner, repo_root: Path,
     summary = json.loads(result.stdout)
     assert summary['outputs'] == 1001
     names = sorted(path.name for path in (tmp_path / 'csv').iterdir())
-    assert names == ['engine_torque.csv', 'gear.csv', 'torque_cap.csv', 'traction_state.csv',
-                     'truth_traction_state.csv', 'truth_wheel_loads.csv', 'wheel_loads.csv',
-                     'wheel_speeds.csv']
+    assert names == ['engine_torque.csv', 'friction_estimate.csv', 'gear.csv', 'torque_cap.csv',
+                     'traction_state.csv', 'truth_traction_state.csv', 'truth_wheel_loads.csv',
+                     'wheel_loads.csv', 'wheel_speeds.csv']
+    friction = (tmp_path / 'csv' / 'friction_estimate.csv').read_text().splitlines()[0]
+    assert friction == ('log_time_ns,stamp_ns,time_s,friction_coefficient,friction_std,'
+                        'lower_bound,utilization,source')
     header = (tmp_path / 'csv' / 'wheel_loads.csv').read_text().splitlines()[0]
     assert header == ('log_time_ns,stamp_ns,time_s,front_left_n,front_right_n,rear_left_n,'
                       'rear_right_n')

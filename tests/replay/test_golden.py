@@ -10,6 +10,7 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
 
 from tract_estimator.config.params_file import load_params
+from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.replay import ReplaySummary, replay_offline
 from tract_estimator.replay.golden import differences, read_expectation
 from tract_estimator.sim.scenarios import SCENARIOS
@@ -77,7 +78,7 @@ def test_output_decodes_with_mcap_and_rosbags(repo_root: Path, tmp_path: Path, n
     assert stats is not None and stats.message_count == decoded
     assert {'/wheel_loads', '/traction_state', '/torque_cap', '/wheel_speeds',
             '/truth/wheel_loads'} <= topics
-    assert decoded == summary.copied_messages + 3 * summary.outputs
+    assert decoded == summary.copied_messages + len(OUTPUTS) * summary.outputs
     with AnyReader([out]) as bag:
         count = 0
         for connection, _, raw in bag.messages():

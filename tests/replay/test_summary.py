@@ -18,6 +18,7 @@ import pytest
 
 from tract_estimator.bag.mcap_bag import BagWriter, OfferedQos
 from tract_estimator.config.params_file import load_params
+from tract_estimator.core.friction import FrictionSource
 from tract_estimator.messages.cdr import encode_engine_torque, encode_gear_state, encode_wheel_quad
 from tract_estimator.messages.outputs import WHEEL_NAMES
 from tract_estimator.messages.topics import INPUT_TOPICS
@@ -149,7 +150,9 @@ def _record(stamp_s: float, *, margin: float, status: Status = Status.OK,
         stamp_ns=round(stamp_s * 1e9), status=status, wheel_loads_n=(1.0, 2.0, 3.0, 4.0),
         drive_force_n=1.0, traction_limit_n=1.0, margin=margin, speed_mps=0.0,
         accel_mps2=0.0, friction_coefficient=0.8, slip_ratio=(0.0, 0.0, 0.0, 0.0),
-        torque_cap_nm=1.0, cap_active=active, engine_torque_nm=0.0, gear=1)
+        torque_cap_nm=1.0, cap_active=active, engine_torque_nm=0.0, gear=1, friction_std=0.1,
+        friction_lower_bound=0.0, friction_utilization=0.0,
+        friction_source=FrictionSource.PRIOR)
 
 
 def test_durations_weight_each_output_by_the_next_gap() -> None:

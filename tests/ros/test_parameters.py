@@ -8,7 +8,12 @@ import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 
-from tract_estimator.config.parameter_schema import PHYSICS_PARAMETERS, ParameterSpec
+from tract_estimator.config.parameter_schema import (
+    PHYSICS_PARAMETERS,
+    ParameterKind,
+    ParameterSpec,
+)
+from tract_estimator.core.friction import FrictionSettings
 from tract_estimator.ros.node import TractEstimatorNode
 from tract_estimator.ros.parameters import (
     ESTIMATOR_PARAMETERS,
@@ -22,13 +27,18 @@ from tract_estimator.runtime import EstimatorSettings
 from .harness import RWD_CONFIG, Ros
 
 
-def test_estimator_parameters_mirror_the_settings() -> None:
-    """estimator.* has one parameter per EstimatorSettings field, with its default."""
-    defaults = EstimatorSettings()
-    assert [spec.name for spec in ESTIMATOR_PARAMETERS] == [
-        f'estimator.{item.name}' for item in fields(EstimatorSettings)]
+def test_node_declares_every_estimator_parameter() -> None:
+    """The node declares every estimator.* parameter of the shared table, friction included."""
+    names = {spec.name for spec in NODE_PARAMETERS}
+    assert {spec.name for spec in ESTIMATOR_PARAMETERS} <= names
+    assert len(ESTIMATOR_PARAMETERS) == len(fields(EstimatorSettings)) - 1 + len(
+        fields(FrictionSettings))
+    mode = next(spec for spec in ESTIMATOR_PARAMETERS if spec.name == 'estimator.friction.mode')
+    assert descriptor(mode).additional_constraints == 'one of: online, fixed'
     for spec in ESTIMATOR_PARAMETERS:
-        assert spec.default == getattr(defaults, spec.name.split('.', 1)[1])
+        if spec.name.startswith('estimator.friction.') and spec.kind is ParameterKind.DOUBLE:
+            [bounds] = descriptor(spec).floating_point_range
+            assert bounds.from_value <= spec.default <= bounds.to_value
 
 
 @pytest.mark.parametrize('spec', PHYSICS_PARAMETERS, ids=lambda spec: spec.name)

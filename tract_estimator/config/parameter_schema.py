@@ -68,6 +68,12 @@ PHYSICS_PARAMETERS: tuple[ParameterSpec, ...] = (
     ParameterSpec('vehicle.drag_area_m2', _D, 0.0,
                   'Drag coefficient times frontal area C_D A [m^2]; 0 neglects drag',
                   required=False),
+    ParameterSpec('vehicle.pitch_frequency_hz', _D, 0.0,
+                  "Natural frequency of the body's pitch mode [Hz]: the load transfer follows "
+                  'it; 0 takes the transfer as instantaneous', required=False, range=(0.0, 20.0)),
+    ParameterSpec('vehicle.pitch_damping_ratio', _D, 0.5,
+                  'Damping ratio of the pitch mode, (0, 1)', required=False,
+                  range=(0.01, 0.99)),
     ParameterSpec('drivetrain.layout', ParameterKind.STRING, 'rwd', 'Driven axles',
                   choices=_choices(Layout)),
     ParameterSpec('drivetrain.front_axle', ParameterKind.STRING, 'independent',

@@ -204,6 +204,8 @@ def _build(values: Mapping[str, object]) -> TractionParams:
             roll_stiffness_rear_nm_per_rad=vehicle('roll_stiffness_rear_nm_per_rad'),
             wheel_inertia_kgm2=vehicle('wheel_inertia_kgm2'),
             drag_area_m2=vehicle('drag_area_m2'),
+            pitch_frequency_hz=vehicle('pitch_frequency_hz'),
+            pitch_damping_ratio=vehicle('pitch_damping_ratio'),
         ),
         drivetrain=DrivetrainParams(
             layout=Layout(str(values['drivetrain.layout'])),

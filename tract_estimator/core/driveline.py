@@ -26,12 +26,17 @@ class GearModel:
         rotating_mass_kg: Effective mass M_r of the rotating parts reflected to the
             ground in this gear, ``[(I_e + I_t) N_tf^2 + I_d N_f^2 + I_w] / r^2`` [kg]
             (Gillespie eq 2-9); 0 in neutral, where the engine is decoupled.
+        driveline_inertia_kgm2: Inertia of the engine, transmission and driveshaft as the
+            driven wheels feel it together, ``J = (I_e + I_t) N_tf^2 + I_d N_f^2``
+            [kg m^2]; it turns at the driven wheels' mean speed (weighted by their shares of
+            the drive). 0 in neutral.
     """
 
     gear: int
     overall_ratio: float
     efficiency: float
     rotating_mass_kg: float
+    driveline_inertia_kgm2: float = 0.0
 
     @property
     def direction(self) -> int:
@@ -65,11 +70,15 @@ def rotating_mass_kg(vehicle: VehicleParams, drivetrain: DrivetrainParams,
     ``[(I_e + I_t) N_tf^2 + I_d N_f^2 + I_w] / r^2`` with I_w the inertia of all driven
     wheels and their axle shafts.
     """
-    final = drivetrain.final_drive_ratio
     wheels = driven_wheel_count(drivetrain) * vehicle.wheel_inertia_kgm2
-    bracket = (drivetrain.engine_inertia_kgm2 * overall_ratio**2
-               + drivetrain.driveshaft_inertia_kgm2 * final**2 + wheels)
+    bracket = driveline_inertia_kgm2(drivetrain, overall_ratio) + wheels
     return bracket / vehicle.tire_radius_m**2
+
+
+def driveline_inertia_kgm2(drivetrain: DrivetrainParams, overall_ratio: float) -> float:
+    """``(I_e + I_t) N_tf^2 + I_d N_f^2`` [kg m^2]: the engine side felt at the wheels (eq 2-9)."""
+    return (drivetrain.engine_inertia_kgm2 * overall_ratio**2
+            + drivetrain.driveshaft_inertia_kgm2 * drivetrain.final_drive_ratio**2)
 
 
 def gear_model(vehicle: VehicleParams, drivetrain: DrivetrainParams, gear: int) -> GearModel:
@@ -86,7 +95,8 @@ def gear_model(vehicle: VehicleParams, drivetrain: DrivetrainParams, gear: int) 
     else:
         raise OperatingPointError(unknown_gear_message(gear, drivetrain.gear_count))
     return GearModel(gear=gear, overall_ratio=ratio, efficiency=efficiency,
-                     rotating_mass_kg=rotating_mass_kg(vehicle, drivetrain, ratio))
+                     rotating_mass_kg=rotating_mass_kg(vehicle, drivetrain, ratio),
+                     driveline_inertia_kgm2=driveline_inertia_kgm2(drivetrain, ratio))
 
 
 def engine_speed_radps(wheel_speed_radps: float, overall_ratio: float) -> float:

@@ -75,6 +75,8 @@ class VehicleModel:
         front: Front axle.
         rear: Rear axle.
         gears: :class:`GearModel` per gear index, reverse and neutral included.
+        drive_weights: Each wheel's share of the drive, front_left .. rear_right: half its
+            axle's share (0 for an undriven wheel); they sum to 1.
     """
 
     params: TractionParams
@@ -92,6 +94,7 @@ class VehicleModel:
     front: AxleModel
     rear: AxleModel
     gears: dict[int, GearModel]
+    drive_weights: tuple[float, float, float, float]
 
     @classmethod
     def from_params(cls, params: TractionParams) -> VehicleModel:
@@ -143,12 +146,20 @@ class VehicleModel:
             front=front,
             rear=rear,
             gears=gears,
+            drive_weights=(0.5 * front_share, 0.5 * front_share, 0.5 * rear_share,
+                           0.5 * rear_share),
         )
 
     @property
     def friction_coefficient(self) -> float:
         """Peak friction coefficient of the road the model was built for."""
         return self.params.road.friction_coefficient
+
+    @property
+    def driven_wheels(self) -> tuple[bool, bool, bool, bool]:
+        """Which wheels the engine drives, front_left .. rear_right."""
+        weights = self.drive_weights
+        return (weights[0] > 0.0, weights[1] > 0.0, weights[2] > 0.0, weights[3] > 0.0)
 
     @property
     def pitch_slope(self) -> float:

@@ -80,6 +80,10 @@ class VehicleParams:
         roll_stiffness_rear_nm_per_rad: Rear suspension roll stiffness K_phi_r [N m/rad].
         wheel_inertia_kgm2: Inertia of one wheel with its axle shaft I_w [kg m^2].
         drag_area_m2: Aerodynamic drag coefficient times frontal area, C_D A [m^2].
+        pitch_frequency_hz: Natural frequency of the body's pitch on its suspension [Hz]; the
+            longitudinal load transfer follows the quasi-static one through this mode. 0
+            (the default) takes the transfer as instantaneous, as the book does.
+        pitch_damping_ratio: Damping ratio of that mode, in (0, 1).
     """
 
     mass_kg: float
@@ -93,6 +97,8 @@ class VehicleParams:
     roll_stiffness_rear_nm_per_rad: float
     wheel_inertia_kgm2: float
     drag_area_m2: float = 0.0
+    pitch_frequency_hz: float = 0.0
+    pitch_damping_ratio: float = 0.5
 
     def problems(self, prefix: str = 'vehicle') -> list[str]:
         """Every non-physical value, one line each with its dotted name and allowed range."""
@@ -108,6 +114,9 @@ class VehicleParams:
         for name in ('roll_stiffness_front_nm_per_rad', 'roll_stiffness_rear_nm_per_rad',
                      'wheel_inertia_kgm2', 'drag_area_m2'):
             check_non_negative(found, f'{prefix}.{name}', getattr(self, name))
+        check_range(found, f'{prefix}.pitch_frequency_hz', self.pitch_frequency_hz, 0.0, 20.0)
+        check_range(found, f'{prefix}.pitch_damping_ratio', self.pitch_damping_ratio, 0.01,
+                    0.99)
         total_roll = self.roll_stiffness_front_nm_per_rad + self.roll_stiffness_rear_nm_per_rad
         if math.isfinite(total_roll) and total_roll <= 0.0:
             found.append(f'{prefix}.roll_stiffness_front_nm_per_rad + '

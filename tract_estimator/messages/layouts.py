@@ -15,6 +15,7 @@ from typing import Any
 
 from tract_estimator.messages.topics import (
     ENGINE_TORQUE_TYPE,
+    FRICTION_ESTIMATE_TYPE,
     GEAR_STATE_TYPE,
     TORQUE_CAP_TYPE,
     TRACTION_STATE_TYPE,
@@ -95,6 +96,10 @@ LAYOUTS: dict[str, MessageLayout] = {layout.type_name: layout for layout in (
         FieldLayout('status', Primitive.UINT8))),
     MessageLayout(TORQUE_CAP_TYPE, (FieldLayout('max_torque_nm', _F),
                                     FieldLayout('active', Primitive.BOOL))),
+    MessageLayout(FRICTION_ESTIMATE_TYPE, (
+        FieldLayout('friction_coefficient', _F), FieldLayout('friction_std', _F),
+        FieldLayout('lower_bound', _F), FieldLayout('utilization', _F),
+        FieldLayout('source', Primitive.UINT8))),
 )}
 """Every message type of ``tract_estimator_msgs`` by full type name."""
 

@@ -16,9 +16,15 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from tract_estimator.core.friction import FrictionSource
 from tract_estimator.messages.cdr import Value, encode
 from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
-from tract_estimator.messages.topics import TORQUE_CAP_TYPE, TRACTION_STATE_TYPE, WHEEL_LOADS_TYPE
+from tract_estimator.messages.topics import (
+    FRICTION_ESTIMATE_TYPE,
+    TORQUE_CAP_TYPE,
+    TRACTION_STATE_TYPE,
+    WHEEL_LOADS_TYPE,
+)
 from tract_estimator.runtime.outputs import OutputRecord, Status
 
 WHEEL_NAMES = ('front_left', 'front_right', 'rear_left', 'rear_right')
@@ -107,8 +113,14 @@ TRACTION_STATE = OutputTopic('traction_state', TRACTION_STATE_TYPE, (
     _scalar('status'),
 ))
 WHEEL_LOADS = OutputTopic('wheel_loads', WHEEL_LOADS_TYPE, _wheel_fields('wheel_loads_n', 'n'))
+FRICTION_ESTIMATE = OutputTopic('friction_estimate', FRICTION_ESTIMATE_TYPE, (
+    _scalar('friction_coefficient'), _scalar('friction_std'),
+    OutputField('lower_bound', 'friction_lower_bound', None, ('lower_bound',)),
+    OutputField('utilization', 'friction_utilization', None, ('utilization',)),
+    OutputField('source', 'friction_source', None, ('source',)),
+))
 
-OUTPUTS: tuple[OutputTopic, ...] = (TORQUE_CAP, TRACTION_STATE, WHEEL_LOADS)
+OUTPUTS: tuple[OutputTopic, ...] = (TORQUE_CAP, TRACTION_STATE, WHEEL_LOADS, FRICTION_ESTIMATE)
 """Every output topic, in the order the node publishes them (the cap first: it is what a
 torque controller waits for)."""
 
@@ -146,8 +158,11 @@ def encode_outputs(record: OutputRecord, frame_id: str) -> dict[str, bytes]:
             for output in OUTPUTS}
 
 
-_CONVERTERS: dict[str, Callable[[Value], Any]] = {'status': lambda value: Status(int(value)),
-                                                 'cap_active': bool}
+_CONVERTERS: dict[str, Callable[[Value], Any]] = {
+    'status': lambda value: Status(int(value)),
+    'cap_active': bool,
+    'friction_source': lambda value: FrictionSource(int(value)),
+}
 """How a decoded value becomes its record attribute, where not by ``float``."""
 
 

@@ -13,6 +13,7 @@ WHEEL_SPEEDS_TYPE = 'tract_estimator_msgs/msg/WheelSpeeds'
 WHEEL_LOADS_TYPE = 'tract_estimator_msgs/msg/WheelLoads'
 TRACTION_STATE_TYPE = 'tract_estimator_msgs/msg/TractionState'
 TORQUE_CAP_TYPE = 'tract_estimator_msgs/msg/TorqueCap'
+FRICTION_ESTIMATE_TYPE = 'tract_estimator_msgs/msg/FrictionEstimate'
 
 INPUT_TOPICS: dict[str, str] = {
     'engine_torque': ENGINE_TORQUE_TYPE,
@@ -25,6 +26,7 @@ OUTPUT_TOPICS: dict[str, str] = {
     'wheel_loads': WHEEL_LOADS_TYPE,
     'traction_state': TRACTION_STATE_TYPE,
     'torque_cap': TORQUE_CAP_TYPE,
+    'friction_estimate': FRICTION_ESTIMATE_TYPE,
 }
 """The estimator's outputs: relative topic name -> message type."""
 

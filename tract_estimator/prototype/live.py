@@ -32,6 +32,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.player.lockstep import (
     INPUT_SETTLE_S,
     InputPacer,
@@ -97,14 +98,9 @@ class LiveLink:
             qos_profile_sensor_data,
         )
         from rosgraph_msgs.msg import Clock
-        from tract_estimator_msgs.msg import (
-            EngineTorque,
-            GearState,
-            TorqueCap,
-            TractionState,
-            WheelLoads,
-            WheelSpeeds,
-        )
+        from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
+
+        from tract_estimator.ros.conversions import OUTPUT_MESSAGE_TYPES
 
         self._node, self._executor, self._process = node, executor, process
         self.reply_timeout_s, self.resend_after_s = reply_timeout_s, resend_after_s
@@ -124,13 +120,11 @@ class LiveLink:
             'wheel_speeds': node.create_publisher(WheelSpeeds, 'wheel_speeds',
                                                   qos_profile_sensor_data),
         }
-        self._received: dict[str, dict[int, Any]] = {
-            'wheel_loads': {}, 'traction_state': {}, 'torque_cap': {}}
+        self._received: dict[str, dict[int, Any]] = {output.topic: {} for output in OUTPUTS}
         self._subscriptions = [
-            node.create_subscription(message_type, topic, self._receiver(topic), reliable)
-            for topic, message_type in (('wheel_loads', WheelLoads),
-                                        ('traction_state', TractionState),
-                                        ('torque_cap', TorqueCap))]
+            node.create_subscription(OUTPUT_MESSAGE_TYPES[output.type_name], output.topic,
+                                     self._receiver(output.topic), reliable)
+            for output in OUTPUTS]
 
     def _receiver(self, topic: str) -> Any:
         store = self._received[topic]
@@ -195,12 +189,10 @@ class LiveLink:
         self._publish(messages)
         received = self._received
 
-        def take() -> tuple[Any, Any, Any] | None:
+        def take() -> dict[str, Any] | None:
             if not all(stamp_ns in store for store in received.values()):
                 return None
-            loads, state, cap = (received[name].pop(stamp_ns) for name in
-                                 ('wheel_loads', 'traction_state', 'torque_cap'))
-            return loads, state, cap
+            return {topic: store.pop(stamp_ns) for topic, store in received.items()}
 
         def resend() -> None:
             self._publish(messages[1:])
@@ -218,14 +210,11 @@ class LiveLink:
             exited=lambda: self._exit_error(f'before answering stamp {stamp_ns} ns'),
             spin_s=_SPIN_S)
         assert answer is not None  # no stop request here
-        loads, state, cap = answer
         for store in received.values():  # late repeats of earlier instants
             for old in [key for key in store if key < stamp_ns]:
                 del store[old]
         self._last_gear = gear if gear is not None else self._last_gear
-        return record_from_messages(
-            {'wheel_loads': loads, 'traction_state': state, 'torque_cap': cap},
-            engine_torque_nm=torque_nm, gear=self._last_gear)
+        return record_from_messages(answer, engine_torque_nm=torque_nm, gear=self._last_gear)
 
     def _publish(self, messages: list[tuple[str, Any]]) -> None:
         """Publish in order, the wheel speeds :data:`INPUT_SETTLE_S` after the torque/gear."""

@@ -14,12 +14,17 @@ from typing import TYPE_CHECKING, Any
 
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
-from tract_estimator_msgs.msg import TorqueCap, TractionState, WheelLoads
+from tract_estimator_msgs.msg import FrictionEstimate, TorqueCap, TractionState, WheelLoads
 
 from tract_estimator.messages.cdr import split_stamp
 from tract_estimator.messages.layouts import message_values, time_ns
 from tract_estimator.messages.outputs import OUTPUTS, OutputTopic, record_from_values
-from tract_estimator.messages.topics import TORQUE_CAP_TYPE, TRACTION_STATE_TYPE, WHEEL_LOADS_TYPE
+from tract_estimator.messages.topics import (
+    FRICTION_ESTIMATE_TYPE,
+    TORQUE_CAP_TYPE,
+    TRACTION_STATE_TYPE,
+    WHEEL_LOADS_TYPE,
+)
 from tract_estimator.runtime import GearSample, OutputRecord, TorqueSample, WheelSpeedSample
 
 if TYPE_CHECKING:
@@ -29,6 +34,7 @@ OUTPUT_MESSAGE_TYPES: dict[str, type[Any]] = {
     TORQUE_CAP_TYPE: TorqueCap,
     TRACTION_STATE_TYPE: TractionState,
     WHEEL_LOADS_TYPE: WheelLoads,
+    FRICTION_ESTIMATE_TYPE: FrictionEstimate,
 }
 """The rclpy class of each output message type."""
 

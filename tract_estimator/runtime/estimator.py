@@ -23,9 +23,21 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 from tract_estimator.core.driveline import unknown_gear_message
-from tract_estimator.core.estimate import Estimate, evaluate
+from tract_estimator.core.estimate import Estimate, Kinematics, evaluate, kinematics
+from tract_estimator.core.friction import (
+    FrictionMode,
+    FrictionSettings,
+    FrictionSource,
+    FrictionState,
+    WheelEvidence,
+    initial_state,
+    update_friction,
+)
+from tract_estimator.core.loads import wheel_loads
 from tract_estimator.core.model import VehicleModel
+from tract_estimator.core.observer import ObserverState, observe
 from tract_estimator.core.params import TractionParams, check_positive
+from tract_estimator.core.pitch import PitchState, pitch_step
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS
 from tract_estimator.runtime.outputs import OutputRecord, Status, WheelQuad
 
@@ -90,6 +102,7 @@ class EstimatorSettings:
         max_abs_torque_nm: Largest plausible torque magnitude [N m].
         max_abs_wheel_speed_radps: Largest plausible wheel speed magnitude [rad/s].
         slip_speed_floor_mps: Lowest speed used as the slip denominator [m/s].
+        friction: The tire-force observer and the friction estimate (``estimator.friction.*``).
     """
 
     engine_torque_timeout_s: float = 0.5
@@ -99,6 +112,7 @@ class EstimatorSettings:
     max_abs_torque_nm: float = 5000.0
     max_abs_wheel_speed_radps: float = 500.0
     slip_speed_floor_mps: float = DEFAULT_SLIP_SPEED_FLOOR_MPS
+    friction: FrictionSettings = field(default_factory=FrictionSettings)
 
     def problems(self, prefix: str = 'estimator') -> list[str]:
         """Every invalid setting, one line each with its dotted name and allowed range."""
@@ -109,6 +123,7 @@ class EstimatorSettings:
         if not math.isfinite(self.fallback_torque_cap_nm):
             found.append(f'{prefix}.fallback_torque_cap_nm = {self.fallback_torque_cap_nm!r}: '
                          'must be a finite number')
+        found.extend(self.friction.problems(f'{prefix}.friction'))
         return found
 
 
@@ -184,24 +199,43 @@ class Estimator:
     model: VehicleModel = field(init=False)
     stats: dict[InputName, InputStats] = field(init=False)
     _latest: _Latest = field(init=False)
+    _observer: ObserverState | None = field(init=False)
+    _friction: FrictionState = field(init=False)
+    _pitch: PitchState | None = field(init=False)
+    _pitch_stamp_ns: int = field(init=False)
 
     def __post_init__(self) -> None:
         """Build the vehicle model once and start with empty input statistics."""
         self.model = VehicleModel.from_params(self.params)
         self.stats = {name: InputStats() for name in InputName}
         self._latest = _Latest()
+        self._restart_friction()
+
+    def _restart_friction(self) -> None:
+        """Forget the observer, the friction evidence and the pitch: back to the prior."""
+        self._observer = None
+        self._friction = initial_state(self.model.friction_coefficient, self.settings.friction)
+        self._pitch = None
+        self._pitch_stamp_ns = 0
+
+    @property
+    def friction(self) -> FrictionState:
+        """The friction estimate's state after the last wheel-speed sample."""
+        return self._friction
 
     def reconfigure(self, params: TractionParams,
                     settings: EstimatorSettings | None = None) -> None:
         """Switch to new (already validated) parameters; accepted inputs are kept.
 
         A gear the new drivetrain no longer has is dropped and counted as rejected, so the
-        outputs are STALE until a valid gear arrives.
+        outputs are STALE until a valid gear arrives. The friction estimate starts again from
+        the (new) prior.
         """
         self.model = VehicleModel.from_params(params)
         self.params = params
         if settings is not None:
             self.settings = settings
+        self._restart_friction()
         gear = self._latest.gear
         if gear is not None and gear.gear not in self.model.gears:
             self._latest.gear = None
@@ -244,6 +278,80 @@ class Estimator:
             self._latest.wheel_speeds = sample
         return self._evaluate(sample.stamp_ns)
 
+    def _observe(self, stamp_ns: int, torque: float, speeds: WheelQuad,
+                 state: Kinematics) -> tuple[float, float] | None:
+        """Advance the observer and the friction estimate for one wheel-speed sample.
+
+        Returns the driven wheels' observed ground force [N] and the force ratio of the most
+        used driven axle; None while the observer has no derivative yet.
+        """
+        model, friction_settings = self.model, self.settings.friction
+        driven = model.driven_wheels
+        observer = self._observer
+        magnitude = abs(state.speed_mps)
+        previous_force = observer.driven_force_n(driven) if (
+            observer is not None and observer.primed) else 0.0
+        split_loads = wheel_loads(model, previous_force, direction=state.travel,
+                                  speed_mps=magnitude).as_tuple()
+        observer = self._observer = observe(
+            model, observer, stamp_ns=stamp_ns, wheel_speeds_radps=speeds,
+            engine_torque_nm=torque, gear=state.gear, loads_n=split_loads,
+            time_constant_s=friction_settings.time_constant_s,
+            max_gap_s=friction_settings.max_gap_s)
+        if not observer.primed:
+            return None
+        force = observer.driven_force_n(driven)
+        # The normal loads the tires carry now: the body's, when it pitches.
+        body = self._pitch
+        load_force = body.force_n if body is not None and (
+            model.params.vehicle.pitch_frequency_hz > 0.0) else force
+        loads = wheel_loads(model, load_force, direction=state.travel,
+                            speed_mps=magnitude).as_tuple()
+        # The drive direction: the gear's while the engine drives, the other while it brakes.
+        sense = state.gear.direction if torque >= 0.0 else -state.gear.direction
+        evidence: list[WheelEvidence | None] = []
+        for index in range(4):
+            if not driven[index] or sense == 0 or loads[index] <= 0.0:
+                evidence.append(None)
+            else:
+                evidence.append(WheelEvidence(
+                    slip=sense * state.slip_ratio[index],
+                    force_ratio=sense * observer.raw_forces_n[index] / loads[index]))
+        used = 0.0
+        for left, right in ((0, 1), (2, 3)):
+            axle_load = loads[left] + loads[right]
+            if driven[left] and axle_load > 0.0:
+                used = max(used, abs(observer.forces_n[left] + observer.forces_n[right])
+                           / axle_load)
+        self._friction = update_friction(
+            self._friction, friction_settings, prior=model.friction_coefficient,
+            dt=observer.dt_s, evidence=tuple(evidence),
+            utilization=used / self._friction.friction_coefficient,
+            distance_m=magnitude * observer.dt_s)
+        return force, used
+
+    def _body_loads(self, stamp_ns: int, estimate: Estimate,
+                    state: Kinematics) -> WheelQuad:
+        """The published loads: the estimate's, through the body's pitch mode when it has one.
+
+        The mode starts afresh at the first sample and after a gap of more than
+        ``estimator.friction.max_gap_s``.
+        """
+        vehicle = self.model.params.vehicle
+        if vehicle.pitch_frequency_hz <= 0.0:
+            return estimate.loads.as_tuple()
+        dt = (stamp_ns - self._pitch_stamp_ns) * 1e-9
+        body = self._pitch
+        if body is None or not 0.0 < dt <= self.settings.friction.max_gap_s:
+            body = PitchState.at_rest(estimate.transmitted_force_n)
+        else:
+            body = pitch_step(body, estimate.transmitted_force_n, dt,
+                              frequency_hz=vehicle.pitch_frequency_hz,
+                              damping_ratio=vehicle.pitch_damping_ratio)
+        self._pitch, self._pitch_stamp_ns = body, stamp_ns
+        return wheel_loads(self.model, body.force_n, direction=state.travel,
+                           speed_mps=abs(state.speed_mps)).as_tuple()
+
     def _evaluate(self, stamp_ns: int) -> EstimatorOutput:
         latest, settings = self._latest, self.settings
         stale: list[str] = []
@@ -263,10 +371,25 @@ class Estimator:
         gear = latest.gear.gear if latest.gear else 0
         speeds = latest.wheel_speeds.wheel_speeds_radps if latest.wheel_speeds else (
             0.0, 0.0, 0.0, 0.0)
-        mu = self.model.friction_coefficient
-        estimate = evaluate(self.model, engine_torque_nm=torque, gear=gear,
+        model = self.model
+        state = kinematics(model, engine_torque_nm=torque, gear=gear,
+                           wheel_speeds_radps=speeds,
+                           slip_speed_floor_mps=settings.slip_speed_floor_mps)
+        observed: tuple[float, float] | None = None
+        if stale or self.stats[InputName.WHEEL_SPEEDS].latest_rejected:
+            # No derivative across a gap, nor from inputs that are not current.
+            self._observer = None
+        else:
+            observed = self._observe(stamp_ns, torque, speeds, state)
+        friction = self._friction
+        online = settings.friction.mode is FrictionMode.ONLINE
+        mu = friction.friction_coefficient if online else model.friction_coefficient
+        past_peak = online and friction.past_peak and observed is not None
+        estimate = evaluate(model, engine_torque_nm=torque, gear=gear,
                             wheel_speeds_radps=speeds, friction_coefficient=mu,
-                            slip_speed_floor_mps=settings.slip_speed_floor_mps)
+                            slip_speed_floor_mps=settings.slip_speed_floor_mps, state=state,
+                            observed_force_n=observed[0] if past_peak and observed else None)
+        loads = self._body_loads(stamp_ns, estimate, state)
         if stale:
             status, reasons = Status.STALE, (*stale, *invalid)
             cap = settings.fallback_torque_cap_nm
@@ -275,9 +398,13 @@ class Estimator:
         else:
             status, reasons, cap = Status.OK, (), estimate.torque_cap_nm
         record = OutputRecord(
-            stamp_ns=stamp_ns, status=status, wheel_loads_n=estimate.loads.as_tuple(),
+            stamp_ns=stamp_ns, status=status, wheel_loads_n=loads,
             drive_force_n=estimate.drive_force_n, traction_limit_n=estimate.limit.force_n,
             margin=estimate.margin, speed_mps=estimate.speed_mps, accel_mps2=estimate.accel_mps2,
             friction_coefficient=mu, slip_ratio=estimate.slip_ratio, torque_cap_nm=cap,
-            cap_active=torque > cap, engine_torque_nm=torque, gear=gear)
+            cap_active=torque > cap, engine_torque_nm=torque, gear=gear,
+            friction_std=friction.friction_std if online else 0.0,
+            friction_lower_bound=friction.lower_bound,
+            friction_utilization=observed[1] / mu if observed is not None else 0.0,
+            friction_source=friction.source if online else FrictionSource.PRIOR)
         return EstimatorOutput(record=record, reasons=reasons, estimate=estimate)

@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
+from tract_estimator.core.friction import FrictionSource
+
 WheelQuad = tuple[float, float, float, float]
 """Four per-wheel values: front_left, front_right, rear_left, rear_right."""
 
@@ -48,6 +50,10 @@ class OutputRecord:
         engine_torque_nm: The engine torque the estimate used [N m]; not published (a live
             player fills in the last one it sent).
         gear: The gear the estimate used; not published (likewise).
+        friction_std: 1-sigma of ``friction_coefficient`` (``FrictionEstimate``).
+        friction_lower_bound: Largest ``|F_x| / F_z`` a driven tire showed recently.
+        friction_utilization: ``|F_x| / (mu F_z)`` of the most used driven axle now.
+        friction_source: What ``friction_coefficient`` rests on.
     """
 
     stamp_ns: int
@@ -64,3 +70,7 @@ class OutputRecord:
     cap_active: bool
     engine_torque_nm: float
     gear: int
+    friction_std: float
+    friction_lower_bound: float
+    friction_utilization: float
+    friction_source: FrictionSource

@@ -1,0 +1,441 @@
+"""Online estimate of the road's peak friction from what the driven tires are seen to do.
+
+Per driven wheel the estimator takes the observed ground force ``F_x`` (:mod:`observer`), the
+normal load ``F_z`` (:mod:`loads`, at the observed force) and the slip ``s`` in the drive
+direction, and forms the force ratio ``m = F_x / F_z``. Three kinds of evidence, in the order
+they override each other:
+
+1. **Past the peak** (source PEAK). A tire whose slip grows while its force ratio stops rising
+   has passed the top of its force-slip curve: with ``s`` and ``m`` through the same low-pass
+   (so they share one lag), the trend of each is the difference between a fast and a slow
+   filter, and the wheel counts as past its peak when ``s`` rises by more than
+   ``slope_slip_rise`` while ``m`` does not rise (``dm/ds <= 0``), or when ``s`` exceeds
+   ``peak_slip`` whatever ``m`` does. While past the peak the tire passes at most its peak
+   ratio and at least its sliding one, so the estimate follows the ratio it shows: first
+   downwards for ``settle_s`` (a sudden drop of friction reaches the filtered ratio with the
+   filter's lag), then the largest ratio shown since. When the slip falls back below the slip
+   at which the episode's ratio was highest, the tire is back on the stable side of its curve
+   and the episode ends; the identified value stays.
+2. **Lower bound** (source LOWER_BOUND). Whatever the tire does, it passes no more than its
+   peak: the largest ratio shown recently, remembered with time constant
+   ``lower_bound_memory_s``, is a lower bound the estimate never goes below. The ratio goes
+   through a second, slower low-pass (``lower_bound_time_constant_s``) first, so that a
+   transient of the observer cannot raise it. A spin episode clears it: what the tires held
+   before a spin says nothing about the road they spin on.
+3. **Prior** (source PRIOR). With nothing to go on the estimate is the configured
+   ``road.friction_coefficient``. While the tires are barely used (utilization below
+   ``relax_below_utilization``), an identified value relaxes back to the prior with time
+   constant ``relaxation_time_s``: a road is not slippery for ever, and a spin would find out
+   again. It never rises above the larger of the prior and what the lower bound shows.
+
+The standard deviation reported is ``prior_std`` for the prior, ``peak_relative_std`` times
+the estimate once identified, blending back as the estimate relaxes.
+
+Everything here is a pure function of the previous :class:`FrictionState`; the runtime
+Estimator keeps the state. See ``docs/friction.md`` for the method, its parameters and its
+measured accuracy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from enum import IntEnum, StrEnum
+
+from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT, check_range
+
+WheelQuad = tuple[float, float, float, float]
+
+MIN_FRICTION_COEFFICIENT = 0.02
+"""Lowest estimate the online estimator publishes: below glare ice (~0.05)."""
+
+
+class FrictionMode(StrEnum):
+    """How the estimator chooses the friction coefficient it uses."""
+
+    ONLINE = 'online'
+    """Estimated from the tires' forces and slips; ``road.friction_coefficient`` is the prior."""
+    FIXED = 'fixed'
+    """Always ``road.friction_coefficient``, as before the online estimate existed."""
+
+
+class FrictionSource(IntEnum):
+    """What the estimate rests on; values are those of ``FrictionEstimate.msg``."""
+
+    PRIOR = 0
+    LOWER_BOUND = 1
+    PEAK = 2
+
+
+@dataclass(frozen=True, slots=True)
+class FrictionSettings:
+    """Tuning of the observer and the friction estimate (``estimator.friction.*``).
+
+    Attributes:
+        mode: ``online`` or ``fixed``.
+        time_constant_s: Low-pass time constant of the observed forces and of the fast
+            filter of slip and force ratio that detects the peak [s].
+        identification_time_constant_s: Low-pass of the force ratio an episode identifies the
+            peak from [s]: short, so that a sudden drop of friction shows at once.
+        lower_bound_time_constant_s: Further low-pass of the ratio feeding the lower bound [s].
+        lower_bound_memory_s: Time constant over which a shown ratio is forgotten [s].
+        peak_memory_s: Time constant over which a spinning tire's identified peak falls to
+            the ratio it still shows [s].
+        slope_slip_rise: Least rise of the slip (the identification filter's over the trend
+            filter's, or since the run-up's largest ratio) that can mark the peak as passed.
+        peak_slip_growth: Relative growth of the slip since the run-up showed its largest
+            force ratio that marks the peak as passed, the ratio not having risen since.
+        min_peak_slip: Slip below which a tire is never taken as past its peak.
+        peak_slip: Slip above which a tire is taken as past its peak whatever its force does.
+        settle_s: Time after a tire passes its peak during which the estimate only falls [s].
+        peak_reserve: Share of an identified peak kept in reserve: the estimate the limit and
+            cap use is the identified peak times ``1 - peak_reserve``, so that a cap at it
+            holds the tire on the stable side of its force-slip curve (at the peak itself the
+            slightest excess runs the wheel away).
+        relax_below_utilization: Utilization below which the tires count as unexcited.
+        relaxation_hold_m: Distance the vehicle travels with unexcited tires after the last
+            evidence before the estimate starts to relax [m]: a slippery patch of road is
+            rarely shorter.
+        relaxation_time_s: Time constant of the return to the prior while unexcited [s].
+        prior_std: 1-sigma of the prior (``road.friction_coefficient``).
+        peak_relative_std: 1-sigma of an identified peak, relative to it.
+        max_gap_s: Longest gap between wheel-speed samples the observer bridges [s].
+    """
+
+    mode: FrictionMode = FrictionMode.ONLINE
+    time_constant_s: float = 0.02
+    identification_time_constant_s: float = 0.002
+    lower_bound_time_constant_s: float = 0.05
+    lower_bound_memory_s: float = 2.0
+    peak_memory_s: float = 30.0
+    slope_slip_rise: float = 0.01
+    peak_slip_growth: float = 0.2
+    min_peak_slip: float = 0.05
+    peak_slip: float = 0.35
+    settle_s: float = 0.015
+    peak_reserve: float = 0.05
+    relax_below_utilization: float = 0.3
+    relaxation_hold_m: float = 50.0
+    relaxation_time_s: float = 5.0
+    prior_std: float = 0.15
+    peak_relative_std: float = 0.1
+    max_gap_s: float = 0.25
+
+    def problems(self, prefix: str = 'estimator.friction') -> list[str]:
+        """Every invalid setting, one line each with its dotted name and allowed range."""
+        found: list[str] = []
+        if not isinstance(self.mode, FrictionMode):
+            allowed = ' | '.join(member.value for member in FrictionMode)
+            found.append(f'{prefix}.mode = {self.mode!r}: must be one of {allowed}')
+        for name, low, high in SETTING_RANGES:
+            check_range(found, f'{prefix}.{name}', getattr(self, name), low, high)
+        if self.identification_time_constant_s >= self.time_constant_s:
+            found.append(f'{prefix}.identification_time_constant_s = '
+                         f'{self.identification_time_constant_s!r}: must be smaller than '
+                         f'{prefix}.time_constant_s ({self.time_constant_s!r})')
+        if self.peak_slip <= self.min_peak_slip:
+            found.append(f'{prefix}.peak_slip = {self.peak_slip!r}: must be larger than '
+                         f'{prefix}.min_peak_slip ({self.min_peak_slip!r})')
+        return found
+
+
+SETTING_RANGES: tuple[tuple[str, float, float], ...] = (
+    ('time_constant_s', 0.001, 1.0),
+    ('identification_time_constant_s', 0.0001, 1.0),
+    ('lower_bound_time_constant_s', 0.001, 5.0),
+    ('lower_bound_memory_s', 0.01, 3600.0),
+    ('peak_memory_s', 0.01, 3600.0),
+    ('slope_slip_rise', 0.0001, 1.0),
+    ('peak_slip_growth', 0.0, 10.0),
+    ('min_peak_slip', 0.0, 1.0),
+    ('peak_slip', 0.01, 10.0),
+    ('settle_s', 0.0, 5.0),
+    ('peak_reserve', 0.0, 0.5),
+    ('relax_below_utilization', 0.0, 1.0),
+    ('relaxation_hold_m', 0.0, 100000.0),
+    ('relaxation_time_s', 0.01, 3600.0),
+    ('prior_std', 0.0, 2.0),
+    ('peak_relative_std', 0.0, 1.0),
+    ('max_gap_s', 0.001, 10.0),
+)
+"""Closed range of every numeric :class:`FrictionSettings` field: (name, low, high)."""
+
+
+@dataclass(frozen=True, slots=True)
+class WheelEvidence:
+    """What one wheel shows at one sample (inputs of :func:`update_friction`).
+
+    Attributes:
+        slip: Slip in the drive direction (positive while the wheel spins up under drive,
+            and while it locks up under engine braking).
+        force_ratio: Ground force in the drive direction over the normal load, unfiltered
+            (the observer's interval mean).
+    """
+
+    slip: float
+    force_ratio: float
+
+
+@dataclass(frozen=True, slots=True)
+class WheelTrack:
+    """One wheel's filtered signals, its current slip run-up and its spin episode.
+
+    Attributes:
+        slip: Slip through the identification low-pass.
+        slip_fast: Slip through the (slower) trend low-pass ``time_constant_s``.
+        ratio: Force ratio through the identification low-pass.
+        ratio_fast: Force ratio through the trend low-pass.
+        runup_samples: Consecutive samples over which the slip has risen (0 when it has not).
+        runup_ratio: Largest ratio of the run-up, its first sample left out (that one may
+            straddle a sudden change of the road); 0 before the second sample.
+        runup_slip: The slip at which the run-up showed ``runup_ratio``.
+        past_peak: Whether the wheel is past its peak now.
+        episode_s: Time since it passed its peak [s] (meaningful while ``past_peak``).
+        episode_ratio: The ratio the episode has identified.
+        settling: Whether the episode is in its settle (it started without a run-up, on a
+            sudden drop of the road's friction, and its first ratios may straddle the old
+            road): the estimate is the lowest ratio shown meanwhile.
+        settle_high: The highest ratio shown during the settle.
+        best_ratio: The largest ratio the episode showed.
+        best_slip: The slip at which it did: below it the tire is back on the stable side.
+    """
+
+    slip: float = 0.0
+    slip_fast: float = 0.0
+    ratio: float = 0.0
+    ratio_fast: float = 0.0
+    runup_samples: int = 0
+    runup_ratio: float = 0.0
+    runup_slip: float = 0.0
+    past_peak: bool = False
+    episode_s: float = 0.0
+    episode_ratio: float = 0.0
+    settling: bool = False
+    settle_high: float = 0.0
+    best_ratio: float = 0.0
+    best_slip: float = 0.0
+
+
+_IDLE = WheelTrack()
+
+
+@dataclass(frozen=True, slots=True)
+class FrictionState:
+    """The estimate and what it remembers.
+
+    Attributes:
+        friction_coefficient: The estimate of the peak mu, the one the limit and cap use.
+        friction_std: Its 1-sigma.
+        lower_bound: Largest force ratio shown recently.
+        source: What the estimate rests on.
+        identified: The estimate the last evidence set (the value relaxation starts from).
+        identified_peak: The last identified peak itself, before the reserve (0 without one).
+        lower_bound_input: The slowly filtered force ratio that feeds the lower bound.
+        unexcited_m: Distance travelled with unexcited tires since the last evidence [m].
+        wheels: Per-wheel tracks, front_left .. rear_right.
+        primed: Whether the filters hold values (from the first evidence on).
+    """
+
+    friction_coefficient: float
+    friction_std: float
+    lower_bound: float = 0.0
+    source: FrictionSource = FrictionSource.PRIOR
+    identified: float = 0.0
+    identified_peak: float = 0.0
+    lower_bound_input: float = 0.0
+    unexcited_m: float = 0.0
+    wheels: tuple[WheelTrack, WheelTrack, WheelTrack, WheelTrack] = field(
+        default=(_IDLE, _IDLE, _IDLE, _IDLE))
+    primed: bool = False
+
+    @property
+    def past_peak(self) -> bool:
+        """Whether any driven wheel is past its peak now."""
+        wheels = self.wheels
+        return (wheels[0].past_peak or wheels[1].past_peak or wheels[2].past_peak
+                or wheels[3].past_peak)
+
+
+def initial_state(prior: float, settings: FrictionSettings) -> FrictionState:
+    """The state before any evidence: the prior, with its standard deviation."""
+    return FrictionState(friction_coefficient=prior, friction_std=settings.prior_std)
+
+
+def _lowpass(previous: float, value: float, alpha: float) -> float:
+    return previous + alpha * (value - previous)
+
+
+PEAK_RISE = 0.002
+"""Relative rise of the force ratio above its run-up's largest that counts as still rising."""
+PEAK_DROP = 0.02
+"""Relative fall of the force ratio below an episode's largest that shows the stable side."""
+STABLE_SLIP_FALL = 0.002
+"""Fall of the slip below its recent average that, with the ratio falling too, shows the
+stable side."""
+SETTLE_JUMP = 0.25
+"""How much higher than the settle's lowest its highest ratio may be and still count: above
+it, the highest straddled the old road."""
+
+
+def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSettings, dt: float,
+           alphas: tuple[float, float], hold: float, primed: bool) -> WheelTrack:
+    """One wheel's filters and its past-the-peak decision for one sample."""
+    if not primed:
+        return WheelTrack(evidence.slip, evidence.slip, evidence.force_ratio,
+                          evidence.force_ratio)
+    identification, fast = alphas
+    slip = _lowpass(track.slip, evidence.slip, identification)
+    slip_fast = _lowpass(track.slip_fast, evidence.slip, fast)
+    ratio = _lowpass(track.ratio, evidence.force_ratio, identification)
+    ratio_fast = _lowpass(track.ratio_fast, evidence.force_ratio, fast)
+    shown = max(ratio, 0.0)
+    if slip > track.slip:
+        runup_samples = track.runup_samples + 1
+        runup_ratio, runup_slip = track.runup_ratio, track.runup_slip
+        if runup_samples > 1 and shown > runup_ratio * (1.0 + PEAK_RISE):
+            runup_ratio, runup_slip = shown, slip
+    else:
+        runup_samples, runup_ratio, runup_slip = 0, 0.0, 0.0
+    if not track.past_peak:
+        # The slip grows while the force ratio does not: dm/ds <= 0, the top of the curve.
+        # Either the ratio falls below its own recent average while the slip jumps (a sudden
+        # drop of friction), or the slip has grown by a good part since the run-up showed
+        # its largest ratio without the ratio rising further.
+        dropped = ratio <= ratio_fast and slip - slip_fast > settings.slope_slip_rise
+        flat = runup_ratio > 0.0 and slip > (runup_slip * (1.0 + settings.peak_slip_growth)
+                                             + settings.slope_slip_rise)
+        if (slip > settings.min_peak_slip and runup_samples > 0 and (dropped or flat)) or (
+                slip > settings.peak_slip):
+            start = max(runup_ratio, shown)
+            return WheelTrack(slip, slip_fast, ratio, ratio_fast, runup_samples, runup_ratio,
+                              runup_slip, past_peak=True, episode_ratio=start,
+                              settling=runup_ratio == 0.0, settle_high=start,
+                              best_ratio=start, best_slip=slip)
+        return WheelTrack(slip, slip_fast, ratio, ratio_fast, runup_samples, runup_ratio,
+                          runup_slip)
+    episode_s = track.episode_s + dt
+    settling = track.settling and episode_s <= settings.settle_s
+    episode_ratio, best_ratio, best_slip = (track.episode_ratio, track.best_ratio,
+                                            track.best_slip)
+    settle_high = track.settle_high
+    if settling:
+        # Started on a sudden drop: the first ratios may still straddle the old road, so the
+        # estimate takes the lowest until the settle is over.
+        episode_ratio = best_ratio = min(episode_ratio, shown)
+        settle_high = max(settle_high, shown)
+    elif track.settling and settle_high <= (1.0 + SETTLE_JUMP) * episode_ratio:
+        # The settle is over: its highest ratio counts unless it stood well above the rest.
+        episode_ratio = best_ratio = settle_high
+    if not settling and shown > best_ratio:
+        best_ratio, best_slip = shown, slip
+    if not settling:
+        # Hold the largest ratio shown, forgetting it slowly should the road get worse still.
+        episode_ratio = shown if shown >= episode_ratio else (
+            shown + (episode_ratio - shown) * hold)
+    # On the stable side the ratio falls with the slip (dm/ds > 0); past the peak it rises as
+    # the slip falls back. Both below their recent averages: the tire is back on the stable side.
+    back_on_the_stable_side = (slip < settings.peak_slip
+                               and slip_fast - slip > STABLE_SLIP_FALL
+                               and ratio < (1.0 - PEAK_RISE) * ratio_fast)
+    if back_on_the_stable_side or slip <= settings.min_peak_slip:
+        return WheelTrack(slip, slip_fast, ratio, ratio_fast, runup_samples, runup_ratio,
+                          runup_slip)
+    return WheelTrack(slip, slip_fast, ratio, ratio_fast, runup_samples, runup_ratio,
+                      runup_slip, past_peak=True, episode_s=episode_s,
+                      episode_ratio=episode_ratio, settling=settling, settle_high=settle_high,
+                      best_ratio=best_ratio, best_slip=best_slip)
+
+
+def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: float,
+                    dt: float, evidence: tuple[WheelEvidence | None, ...],
+                    utilization: float, distance_m: float = 0.0) -> FrictionState:
+    """Take one sample's evidence into the estimate.
+
+    Args:
+        state: The state after the previous sample.
+        settings: The tuning.
+        prior: The configured friction coefficient, ``road.friction_coefficient``.
+        dt: Time since the previous sample [s], > 0.
+        evidence: Per wheel, front_left .. rear_right: what a driven wheel shows, None for an
+            undriven one.
+        utilization: Force ratio of the most used driven axle over the current estimate,
+            for the relaxation.
+        distance_m: Distance the vehicle travelled over ``dt`` [m], for the relaxation hold.
+    """
+    alphas = (1.0 - math.exp(-dt / settings.identification_time_constant_s),
+              1.0 - math.exp(-dt / settings.time_constant_s))
+    forget = math.exp(-dt / settings.lower_bound_memory_s)
+    hold = math.exp(-dt / settings.peak_memory_s)
+    tracks = [_IDLE if wheel is None else _track(track, wheel, settings, dt, alphas, hold,
+                                                 state.primed)
+              for track, wheel in zip(state.wheels, evidence, strict=True)]
+    wheels = (tracks[0], tracks[1], tracks[2], tracks[3])
+    spinning = [track for track in wheels if track.past_peak]
+    shown = max((max(wheel.force_ratio, 0.0) for wheel in evidence if wheel is not None),
+                default=0.0)
+    started = bool(spinning) and not state.past_peak
+    if started or not state.primed:
+        lower_bound_input = 0.0 if started else shown
+    else:
+        lower_bound_input = _lowpass(state.lower_bound_input, shown,
+                                     1.0 - math.exp(-dt / settings.lower_bound_time_constant_s))
+    if spinning:
+        # What the tires held before a spin says nothing about the road they spin on: the
+        # bound restarts, from what the spinning tires show once settled.
+        peak = min(max(min(track.episode_ratio for track in spinning),
+                       MIN_FRICTION_COEFFICIENT), MAX_FRICTION_COEFFICIENT)
+        estimate = max(peak * (1.0 - settings.peak_reserve), MIN_FRICTION_COEFFICIENT)
+        lower_bound = 0.0 if started else state.lower_bound * forget
+        settled = [track.ratio for track in spinning if not track.settling]
+        if settled:
+            lower_bound = max(lower_bound, min(max(settled), peak))
+        return FrictionState(
+            friction_coefficient=estimate, friction_std=settings.peak_relative_std * peak,
+            lower_bound=lower_bound, source=FrictionSource.PEAK, identified=estimate,
+            identified_peak=peak, lower_bound_input=lower_bound_input, wheels=wheels,
+            primed=True)
+    lower_bound = max(state.lower_bound * forget, lower_bound_input)
+    estimate, identified, source = state.friction_coefficient, state.identified, state.source
+    peak = state.identified_peak
+    unexcited = utilization < settings.relax_below_utilization
+    unexcited_m = state.unexcited_m + abs(distance_m) if unexcited else 0.0
+    if unexcited and unexcited_m >= settings.relaxation_hold_m and estimate != prior:
+        estimate = prior + (estimate - prior) * math.exp(-dt / settings.relaxation_time_s)
+        if source is not FrictionSource.PRIOR and (
+                abs(estimate - prior) <= 0.5 * abs(identified - prior)):
+            source, peak = FrictionSource.PRIOR, 0.0
+    estimate = min(estimate, max(prior, lower_bound))
+    # A tire that passed its peak shows that peak for a moment as it recovers: only a ratio
+    # beyond the identified peak and its reserve says the road has got better.
+    threshold = peak * (1.0 + settings.peak_reserve) if source is FrictionSource.PEAK else (
+        estimate)
+    if lower_bound > threshold:
+        estimate, source, identified, peak = (lower_bound, FrictionSource.LOWER_BOUND,
+                                              lower_bound, 0.0)
+    std = (settings.peak_relative_std * peak if source is FrictionSource.PEAK
+           else _blended_std(settings, estimate, prior, identified, source))
+    estimate = min(max(estimate, MIN_FRICTION_COEFFICIENT), MAX_FRICTION_COEFFICIENT)
+    return FrictionState(friction_coefficient=estimate, friction_std=std,
+                         lower_bound=lower_bound, source=source, identified=identified,
+                         identified_peak=peak, lower_bound_input=lower_bound_input,
+                         unexcited_m=unexcited_m, wheels=wheels, primed=True)
+
+
+def _blended_std(settings: FrictionSettings, estimate: float, prior: float, identified: float,
+                 source: FrictionSource) -> float:
+    """The prior's std at the prior, the identified value's at it, linear in between."""
+    identified_std = settings.peak_relative_std * max(identified, estimate)
+    if source is FrictionSource.LOWER_BOUND:
+        return max(identified_std, 0.5 * max(prior - estimate, 0.0))
+    span = identified - prior
+    if span == 0.0 or (source is FrictionSource.PRIOR and estimate == prior):
+        return settings.prior_std if source is FrictionSource.PRIOR else identified_std
+    weight = min(max((estimate - prior) / span, 0.0), 1.0)
+    return weight * identified_std + (1.0 - weight) * settings.prior_std
+
+
+def with_prior(state: FrictionState, prior: float, settings: FrictionSettings) -> FrictionState:
+    """``state`` after the prior changed: an estimate resting on the prior takes the new one."""
+    if state.source is FrictionSource.PRIOR:
+        return replace(state, friction_coefficient=prior, friction_std=settings.prior_std)
+    return state

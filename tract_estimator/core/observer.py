@@ -1,0 +1,178 @@
+"""Tire-force observer: each wheel's ground force from its torque balance (Gillespie eq 2-9).
+
+For wheel ``i`` of inertia ``I_w`` and radius ``r``, ``I_w domega_i/dt = T_i - r F_x,i``: the
+ground force is what the torque the driveline gives the wheel does not spend spinning it up,
+
+    F_x,i = (T_i - I_w domega_i/dt) / r.
+
+The driveline delivers ``T_in = T_e N_tf eta_tf`` (``T_e N_tf / eta_tf`` while the engine
+brakes) to the driven wheels together, less what spins the engine, transmission and driveshaft
+up, ``J domega_in/dt`` with ``J = (I_e + I_t) N_tf^2 + I_d N_f^2`` and ``omega_in`` the driven
+wheels' speed weighted by their shares of the drive. Axle ``a`` gets ``s_a`` of it (the centre
+split of an AWD car) and shares it between its wheels as its differential does:
+
+* **open**: half each;
+* **limited slip, slipping** (the wheels' speeds differ): ``T_a/2 + f`` to the slower and
+  ``T_a/2 - f`` to the faster wheel, ``f = (|T_a|/2)(TBR - 1)/(TBR + 1)``;
+* **locked, or limited slip held together**: the axle's total force is observed, and it is
+  shared in proportion to the wheels' normal loads (both wheels at one slip use the same share
+  of their grip).
+
+Undriven wheels see only their own inertia. ``domega/dt`` is the difference quotient of two
+consecutive samples, ``(omega_k - omega_{k-1}) / dt``, the exact mean derivative over the
+interval. Torque and derivative are combined per sample into a raw force, and the forces go
+through one first-order low-pass ``y += alpha (x - y)``, ``alpha = 1 - exp(-dt / tau)``:
+the filter is linear, so the torque and the inertia terms see the same lag.
+
+**Lag and noise.** The force lags the truth by about ``tau + dt/2`` (the filter's group delay
+plus half a sample). White wheel-speed noise of standard deviation ``sigma`` [rad/s] gives a
+derivative noise of ``sigma alpha sqrt(2 / (2 - alpha)) / dt`` [rad/s^2] after the filter:
+with ``tau = 20 ms``, 43.9 sigma per second at 100 Hz and 49.4 sigma at 1 kHz; the force noise
+is that times ``I_w / r`` (and ``(J + I_w)/r`` through the driveline term). See
+``docs/friction.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from tract_estimator.core.driveline import GearModel, wheel_torque_nm
+from tract_estimator.core.model import VehicleModel
+
+WheelQuad = tuple[float, float, float, float]
+
+HELD_SPEED_TOLERANCE = 0.01
+"""Relative speed difference below which a limited-slip axle's wheels count as held together."""
+_HELD_SPEED_FLOOR_RADPS = 0.1
+
+
+@dataclass(frozen=True, slots=True)
+class ObserverState:
+    """The observer between two samples.
+
+    Attributes:
+        stamp_ns: Stamp of the last sample taken [ns].
+        wheel_speeds_radps: Its wheel speeds [rad/s].
+        raw_forces_n: Ground force of each wheel over the last interval, unfiltered,
+            positive forward [N]; meaningful once ``primed``.
+        forces_n: The same through the low-pass [N].
+        dt_s: Length of the last interval [s].
+        primed: Whether the forces hold values (from the second sample on).
+    """
+
+    stamp_ns: int
+    wheel_speeds_radps: WheelQuad
+    raw_forces_n: WheelQuad = (0.0, 0.0, 0.0, 0.0)
+    forces_n: WheelQuad = (0.0, 0.0, 0.0, 0.0)
+    dt_s: float = 0.0
+    primed: bool = False
+
+    def driven_force_n(self, driven: tuple[bool, bool, bool, bool]) -> float:
+        """Sum of the filtered ground forces of the ``driven`` wheels [N]."""
+        return math.fsum(force for force, flag in zip(self.forces_n, driven, strict=True)
+                         if flag)
+
+
+def _axle_torques(torque_nm: float, differential_bias: float, omega_left: float,
+                  omega_right: float) -> tuple[float, float] | None:
+    """The torques an open or slipping limited-slip differential gives (left, right) [N m].
+
+    None when the wheels share the torque in an unknown way (locked, or held together).
+    """
+    half = 0.5 * torque_nm
+    if differential_bias == 1.0:
+        return half, half
+    if math.isinf(differential_bias):
+        return None
+    tolerance = HELD_SPEED_TOLERANCE * max(abs(omega_left), abs(omega_right),
+                                           _HELD_SPEED_FLOOR_RADPS / HELD_SPEED_TOLERANCE)
+    if abs(omega_left - omega_right) <= tolerance:
+        return None
+    friction = 0.5 * abs(torque_nm) * (differential_bias - 1.0) / (differential_bias + 1.0)
+    # The friction torque moves drive from the faster wheel to the slower one.
+    if abs(omega_left) < abs(omega_right):
+        return half + friction, half - friction
+    return half - friction, half + friction
+
+
+def raw_forces_n(model: VehicleModel, gear: GearModel, engine_torque_nm: float,
+                 accelerations_radps2: WheelQuad, wheel_speeds_radps: WheelQuad,
+                 loads_n: WheelQuad) -> WheelQuad:
+    """Ground force of each wheel from one interval's torque and wheel accelerations [N].
+
+    Args:
+        model: The vehicle.
+        gear: The engaged gear.
+        engine_torque_nm: Engine torque over the interval [N m].
+        accelerations_radps2: Mean angular acceleration of each wheel over it [rad/s^2].
+        wheel_speeds_radps: Wheel speeds at its end [rad/s] (which limited-slip wheel is
+            slower).
+        loads_n: Normal loads [N] that share a locked or held axle's force between its wheels.
+    """
+    inertia = model.params.vehicle.wheel_inertia_kgm2
+    radius = model.tire_radius_m
+    weights = model.drive_weights
+    input_accel = (weights[0] * accelerations_radps2[0] + weights[1] * accelerations_radps2[1]
+                   + weights[2] * accelerations_radps2[2]
+                   + weights[3] * accelerations_radps2[3])
+    net = wheel_torque_nm(engine_torque_nm, gear) - gear.driveline_inertia_kgm2 * input_accel
+    forces = [-inertia * accel / radius for accel in accelerations_radps2]
+    for axle, (left, right) in ((model.front, (0, 1)), (model.rear, (2, 3))):
+        if axle.drive_share <= 0.0:
+            continue
+        torque = axle.drive_share * net
+        shared = _axle_torques(torque, axle.bias_ratio, wheel_speeds_radps[left],
+                               wheel_speeds_radps[right])
+        if shared is not None:
+            forces[left] += shared[0] / radius
+            forces[right] += shared[1] / radius
+            continue
+        total = torque / radius + forces[left] + forces[right]
+        load_sum = loads_n[left] + loads_n[right]
+        share = 0.5 if load_sum <= 0.0 else min(max(loads_n[left] / load_sum, 0.0), 1.0)
+        forces[left], forces[right] = share * total, (1.0 - share) * total
+    return (forces[0], forces[1], forces[2], forces[3])
+
+
+def observe(model: VehicleModel, state: ObserverState | None, *, stamp_ns: int,
+            wheel_speeds_radps: WheelQuad, engine_torque_nm: float, gear: GearModel,
+            loads_n: WheelQuad, time_constant_s: float, max_gap_s: float) -> ObserverState:
+    """Take one wheel-speed sample into the observer and return its new state.
+
+    The first sample, a sample not after the previous one, and one more than ``max_gap_s``
+    after it start the observer afresh (not primed: no derivative yet).
+
+    Args:
+        model: The vehicle.
+        state: The state after the previous sample; None before the first.
+        stamp_ns: The sample's stamp [ns].
+        wheel_speeds_radps: Its wheel speeds [rad/s].
+        engine_torque_nm: The engine torque in force over the interval that ends here [N m].
+        gear: The gear engaged over it.
+        loads_n: Normal loads [N] for sharing a locked axle's force (see
+            :func:`raw_forces_n`).
+        time_constant_s: The low-pass time constant tau [s], > 0.
+        max_gap_s: Longest interval the derivative is taken over [s].
+    """
+    if state is None:
+        return ObserverState(stamp_ns=stamp_ns, wheel_speeds_radps=wheel_speeds_radps)
+    dt = (stamp_ns - state.stamp_ns) * 1e-9
+    if not 0.0 < dt <= max_gap_s:
+        return ObserverState(stamp_ns=stamp_ns, wheel_speeds_radps=wheel_speeds_radps)
+    previous = state.wheel_speeds_radps
+    accelerations = ((wheel_speeds_radps[0] - previous[0]) / dt,
+                     (wheel_speeds_radps[1] - previous[1]) / dt,
+                     (wheel_speeds_radps[2] - previous[2]) / dt,
+                     (wheel_speeds_radps[3] - previous[3]) / dt)
+    raw = raw_forces_n(model, gear, engine_torque_nm, accelerations, wheel_speeds_radps,
+                       loads_n)
+    if not state.primed:
+        return ObserverState(stamp_ns=stamp_ns, wheel_speeds_radps=wheel_speeds_radps,
+                             raw_forces_n=raw, forces_n=raw, dt_s=dt, primed=True)
+    alpha = 1.0 - math.exp(-dt / time_constant_s)
+    old = state.forces_n
+    filtered = (old[0] + alpha * (raw[0] - old[0]), old[1] + alpha * (raw[1] - old[1]),
+                old[2] + alpha * (raw[2] - old[2]), old[3] + alpha * (raw[3] - old[3]))
+    return ObserverState(stamp_ns=stamp_ns, wheel_speeds_radps=wheel_speeds_radps,
+                         raw_forces_n=raw, forces_n=filtered, dt_s=dt, primed=True)
