@@ -18,6 +18,7 @@ SUBCOMMAND_MODULES = (
     'tract_estimator.cli.limits',
     'tract_estimator.cli.sim',
     'tract_estimator.cli.replay',
+    'tract_estimator.cli.import_can',
     'tract_estimator.cli.prototype',
 )
 """Modules that each register one subcommand, in the order ``--help`` lists them."""
