@@ -103,7 +103,7 @@ $(PACKAGE_STAMP): $(PACKAGE_SOURCES) Makefile $(REQUIREMENTS_STAMP)
 	ln -sfn $(CURDIR)/package.xml $(VENV)/share/tract_estimator/package.xml
 	for dir in config launch; do \
 		if [ -d $$dir ]; then ln -sfn $(CURDIR)/$$dir $(VENV)/share/tract_estimator/$$dir; fi; done
-	for script in tract tract_estimator_node; do \
+	for script in tract tract_estimator_node tract_can_bridge; do \
 		ln -sfn ../../bin/$$script $(VENV)/lib/tract_estimator/$$script; done
 	touch $@
 

@@ -33,6 +33,7 @@ setup(
         'console_scripts': [
             'tract = tract_estimator.cli.main:main',
             'tract_estimator_node = tract_estimator.ros.node:main',
+            'tract_can_bridge = tract_estimator.ros.can_bridge:main',
         ],
     },
 )

@@ -40,11 +40,15 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``tract`` with ``argv`` (the process arguments when None); return the exit code."""
     arguments = list(sys.argv[1:] if argv is None else argv)
-    # `tract node` hands everything after it to rclpy untouched (--ros-args ...).
+    # `tract node` and `tract can-bridge` hand everything after them to rclpy untouched.
     if arguments[:1] == ['node']:
         from tract_estimator.ros.node import main as node_main
 
         return node_main(['tract_estimator_node', *arguments[1:]])
+    if arguments[:1] == ['can-bridge']:
+        from tract_estimator.ros.can_bridge import main as bridge_main
+
+        return bridge_main(['tract_can_bridge', *arguments[1:]])
     parser = build_parser()
     parsed = parser.parse_args(arguments)
     handler = parsed.handler
