@@ -5,8 +5,8 @@ Formats, by suffix: candump ``.log`` (``candump -L``), Vector ``.asc`` and ``.bl
 counted as malformed and reading goes on with the next line, keeping what the reader learnt
 from the header (number base, start time). A line the reader skips with a warning (a TRC line
 it cannot split, an ASC line whose DLC and data disagree) counts as malformed too. A BLF file is
-binary: a corrupt or truncated object ends the reading there, and counts as one malformed
-record.
+binary: a corrupt object ends the reading there, and a file shorter than its header says (cut
+short) keeps the frames up to the cut; either counts as one malformed record.
 
 Timestamps are absolute wherever the format has a start time (ASC's trigger block, BLF's
 header, TRC's ``$STARTTIME``; candump logs are absolute already); :data:`TIMESTAMP_RESOLUTION_S`
@@ -259,5 +259,13 @@ class CanLogReader:
             yield from self._blf
         except _BLF_ERRORS as err:
             self._problem(f'byte {self._binary.tell()}',
-                          f'corrupt or truncated BLF object; the rest of the file is skipped '
+                          f'corrupt BLF object; the rest of the file is skipped '
                           f'({one_line(err) or type(err).__name__})')
+            return
+        # python-can reads a file cut short without complaint (zlib returns what it can):
+        # the size the header records tells.
+        expected = int(getattr(self._blf, 'file_size', 0) or 0)
+        actual = self.path.stat().st_size
+        if expected > actual:
+            self._problem(f'byte {actual}', f'truncated: the BLF header says {expected} bytes; '
+                                            'the frames after the end are lost')
