@@ -26,6 +26,7 @@ put them into a log of each format.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -164,11 +165,8 @@ class Car:
     encode: Callable[[DriveMessage], list[tuple[str, dict[str, Any]]]]
 
     def database(self) -> Database:
-        """The DBC, loaded as the importer loads it (not strict)."""
-        database = cantools.database.load_string(self.dbc_text, database_format='dbc',
-                                                 strict=False)
-        assert isinstance(database, Database)
-        return database
+        """The DBC, loaded as the importer loads it (not strict); parsed once per text."""
+        return _parsed(self.dbc_text)
 
     def write_files(self, directory: Path) -> tuple[Path, Path]:
         """Write the DBC and the map into ``directory``; return their paths."""
@@ -177,6 +175,13 @@ class Car:
         signal_map = directory / f'{self.name}_map.yaml'
         signal_map.write_text(self.map_text, encoding='utf-8')
         return dbc, signal_map
+
+
+@functools.lru_cache(maxsize=8)
+def _parsed(dbc_text: str) -> Database:
+    database = cantools.database.load_string(dbc_text, database_format='dbc', strict=False)
+    assert isinstance(database, Database)
+    return database
 
 
 def _toyota_frames(message: DriveMessage) -> list[tuple[str, dict[str, Any]]]:
