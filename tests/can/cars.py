@@ -44,66 +44,17 @@ DRIVE_BAG = REPO_ROOT / 'bags' / 'rwd_wet_open.mcap'
 DRIVE_PARAMS = REPO_ROOT / 'bags' / 'gillespie_rwd_wet.yaml'
 TIRE_RADIUS_M = 0.3302
 """vehicle.tire_radius_m of :data:`DRIVE_PARAMS`."""
+
 SANTA_FE_REFERENCE_TORQUE_NM = 400.0
 """What 100 % torque stands for in the Santa Fe map (the drive peaks at 260 N m)."""
 
 LOG_SUFFIXES = ('.log', '.asc', '.blf', '.trc')
 
-TOYOTA_MAP = """\
-# Toyota (opendbc toyota_nodsu_pt_generated): all four wheels in WHEEL_SPEEDS
-engine_torque:
-  frame: GAS_PEDAL
-  signal: ETQREAL
-  unit: N*m
-gear:
-  frame: 0x3BC            # GEAR_PACKET, by id
-  signal: SPORT_GEAR
-  values: {S1: 1, S2: 2, S3: 3, S4: 4, S5: 5, S6: 6}
-wheel_speeds:
-  frame: WHEEL_SPEEDS
-  unit: km/h
-  front_left: WHEEL_SPEED_FL
-  front_right: WHEEL_SPEED_FR
-  rear_left: WHEEL_SPEED_RL
-  rear_right: {signal: WHEEL_SPEED_RR, sign: 1}
-"""
-
-FORD_MAP = """\
-# Ford / Lincoln (opendbc ford_lincoln_base_pt): torque at the transmission input, rad/s
-engine_torque: {frame: VehicleOperatingModes, signal: TrnAin_Tq_Actl}
-gear:
-  frame: PowertrainData_10
-  signal: GearPos_D_Actl
-  values: {Neutral: 0, First: 1, Second: 2, Third: 3, Fourth: 4, Fifth: 5, Sixth: 6,
-           Reverse: -1}
-wheel_speeds:
-  frame: WheelSpeed
-  unit: rad/s
-  front_left: WhlFl_W_Meas
-  front_right: WhlFr_W_Meas
-  rear_left: WhlRl_W_Meas
-  rear_right: WhlRr_W_Meas
-"""
-
-SANTA_FE_MAP = f"""\
-# Hyundai Santa Fe 2007 (opendbc): torque in percent, fronts and rears in two frames
-tire_radius_m: {TIRE_RADIUS_M}
-engine_torque:
-  frame: ECU_Data1
-  signal: Torque
-  unit: '%'
-  reference_torque_nm: {SANTA_FE_REFERENCE_TORQUE_NM}
-gear:
-  frame: TCU_Data
-  signal: CurrentGear
-  values: {{'1': 1, '2': 2, '3': 3, '4': 4, N: 0, R: -1}}
-wheel_speeds:
-  unit: km/h
-  front_left: {{frame: ESP_WheelSpeed, signal: FrontLeftWheelSpeed}}
-  front_right: {{frame: ESP_WheelSpeed, signal: FrontRightWheelSpeed}}
-  rear_left: {{frame: ABS_WheelSpeed, signal: RearLeftWheelSpeed}}
-  rear_right: {{frame: ABS_WheelSpeed, signal: RearRightWheelSpeed}}
-"""
+EXAMPLES = REPO_ROOT / 'examples' / 'can'
+TOYOTA_MAP = (EXAMPLES / 'toyota_map.yaml').read_text(encoding='utf-8')
+FORD_MAP = (EXAMPLES / 'ford_map.yaml').read_text(encoding='utf-8')
+SANTA_FE_MAP = (EXAMPLES / 'santa_fe_map.yaml').read_text(encoding='utf-8')
+"""The maps of ``examples/can/`` (those ``docs/inputs.md`` shows)."""
 
 
 @dataclass(frozen=True, slots=True)

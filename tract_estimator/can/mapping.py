@@ -280,7 +280,7 @@ class _MapReader:
         close = difflib.get_close_matches(wanted, names, n=5, cutoff=0.5)
         hint = f'closest: {", ".join(close)}; ' if close else ''
         return (f'{hint}{len(names)} frames in all (list them with `python -m cantools dump '
-                f'{self.database_name}`)')
+                f'--no-strict {self.database_name}`)')
 
     def signal(self, frame: DbcFrame, value: object, key: str) -> DbcSignal:
         names = [signal.name for signal in frame.signals]
