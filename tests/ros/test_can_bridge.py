@@ -252,13 +252,15 @@ def test_bridge_over_a_virtual_bus_feeds_the_estimator_process(
         assert outputs is not None
         cap, state = outputs
         assert state.status == int(expected.status)
-        for actual, wanted in ((state.margin, expected.estimate.margin),
-                               (state.drive_force_n, expected.estimate.drive_force_n),
-                               (state.traction_limit_n, expected.estimate.limit.force_n),
-                               (state.speed_mps, expected.estimate.speed_mps),
-                               (cap.max_torque_nm, expected.torque_cap_nm)):
+        record = expected.record
+        for actual, wanted in ((state.margin, record.margin),
+                               (state.drive_force_n, record.drive_force_n),
+                               (state.traction_limit_n, record.traction_limit_n),
+                               (state.speed_mps, record.speed_mps),
+                               (state.accel_mps2, record.accel_mps2),
+                               (cap.max_torque_nm, record.torque_cap_nm)):
             assert math.isclose(actual, wanted, rel_tol=1e-12, abs_tol=1e-9)
-        assert cap.active == expected.cap_active
+        assert cap.active == record.cap_active
         states += 1
     assert states == len(native['wheel_speeds']) == 161
     assert min(_margins(listener, listener.speeds)) < 0.0  # the launch is beyond the limit
