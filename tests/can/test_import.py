@@ -75,9 +75,23 @@ def read_outputs(bag: Path) -> list[ReplayOutput]:
     return outputs
 
 
-def replay(bag: Path, out: Path) -> list[ReplayOutput]:
-    """``tract replay BAG --params DRIVE_PARAMS --out OUT`` in this process; its outputs."""
-    assert main(['replay', str(bag), '--params', str(DRIVE_PARAMS), '--out', str(out)]) == 0
+FIXED_FRICTION = '    estimator:\n      friction:\n        mode: fixed\n'
+"""Appended to the drive's parameter file: the tolerances below are those of the fixed-mu
+model, whose outputs depend smoothly on the inputs. The online friction estimate decides on
+thresholds (a spin seen one sample earlier or later), so its replay is compared separately."""
+
+
+def fixed_friction_params(folder: Path) -> Path:
+    """DRIVE_PARAMS with ``estimator.friction.mode: fixed``."""
+    path = folder / 'drive_fixed.yaml'
+    path.write_text(DRIVE_PARAMS.read_text(encoding='utf-8').rstrip('\n') + '\n'
+                    + FIXED_FRICTION, encoding='utf-8')
+    return path
+
+
+def replay(bag: Path, out: Path, params: Path = DRIVE_PARAMS) -> list[ReplayOutput]:
+    """``tract replay BAG --params PARAMS --out OUT`` in this process; its outputs."""
+    assert main(['replay', str(bag), '--params', str(params), '--out', str(out)]) == 0
     return read_outputs(out)
 
 
@@ -98,8 +112,15 @@ def drive() -> list[DriveMessage]:
 
 @pytest.fixture(scope='module')
 def native_outputs(tmp_path_factory: pytest.TempPathFactory) -> list[ReplayOutput]:
-    """``tract replay`` of the native bag."""
-    return replay(DRIVE_BAG, tmp_path_factory.mktemp('native') / 'replayed.mcap')
+    """``tract replay`` of the native bag with the fixed mu."""
+    folder = tmp_path_factory.mktemp('native')
+    return replay(DRIVE_BAG, folder / 'replayed.mcap', fixed_friction_params(folder))
+
+
+@pytest.fixture(scope='module')
+def native_online(tmp_path_factory: pytest.TempPathFactory) -> list[ReplayOutput]:
+    """``tract replay`` of the native bag with the online friction estimate."""
+    return replay(DRIVE_BAG, tmp_path_factory.mktemp('online') / 'replayed.mcap')
 
 
 def _by_input(messages: list[DriveMessage]) -> dict[str, list[DriveMessage]]:
@@ -200,8 +221,27 @@ def test_drive_through_each_format_replays_as_the_native_bag(
     stamp_tolerance_ns = TIMESTAMP_RESOLUTION_S[suffix] * 1e9
     imported = read_drive(out)
     _check_inputs(car, drive, imported, stamp_tolerance_ns)
-    replayed = replay(out, tmp_path / 'replayed.mcap')
+    replayed = replay(out, tmp_path / 'replayed.mcap', fixed_friction_params(tmp_path))
     _check_replay(car, drive, native_outputs, replayed, stamp_tolerance_ns)
+
+
+@pytest.mark.parametrize('car_name', sorted(CARS))
+def test_the_online_estimate_sees_the_same_road_through_can(
+        car_name: str, tmp_path: Path, drive: list[DriveMessage],
+        native_online: list[ReplayOutput], capsys: pytest.CaptureFixture[str]) -> None:
+    """Online friction from the imported bag: the same spin found, mu within 5 % throughout."""
+    car = CARS[car_name]()
+    dbc, signal_map = car.write_files(tmp_path)
+    log = write_log(tmp_path / 'drive.log', list(drive_frames(car, drive)))
+    out = tmp_path / 'imported.mcap'
+    code, summary = import_can(log, dbc, signal_map, out, capsys, '--params', str(DRIVE_PARAMS))
+    assert code == 0, summary
+    replayed = replay(out, tmp_path / 'replayed.mcap')
+    assert len(replayed) == len(native_online)
+    assert any(want.friction_coefficient < 0.9 * native_online[0].friction_coefficient
+               for want in native_online)  # the native replay identifies a lower mu
+    for got, want in zip(replayed, native_online, strict=True):
+        assert got.friction_coefficient == pytest.approx(want.friction_coefficient, rel=0.05)
 
 
 def test_imported_bag_is_rosbag2_compatible(tmp_path: Path, drive: list[DriveMessage],

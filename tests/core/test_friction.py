@@ -70,7 +70,7 @@ def test_a_sudden_drop_is_identified_at_once() -> None:
     spin = [(0.09, 0.29), (0.15, 0.30), (0.21, 0.287), (0.27, 0.27), (0.33, 0.26)]
     states = _run(_grip(0.65) + spin + [(0.4 + 0.05 * step, 0.25) for step in range(30)])
     first = next(index for index, state in enumerate(states) if state.past_peak)
-    assert first == 50  # the first sample on snow
+    assert first == 51  # the second sample on snow: a sudden drop must hold 15 ms
     settled = states[50 + 10]
     assert settled.source is FrictionSource.PEAK
     assert settled.identified_peak == pytest.approx(0.30, abs=0.01)

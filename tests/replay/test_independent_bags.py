@@ -175,7 +175,7 @@ def test_the_estimate_never_rises_above_the_truth_unexcited(name: str) -> None:
 
 def _load_errors(name: str, *, spinning: bool) -> list[float]:
     samples, info = replay(name)
-    errors = []
+    errors: list[float] = []
     for sample in samples:
         if sample.record.status is not Status.OK or (
                 _inside(sample.time_s, info['past_peak_intervals_s']) != spinning):

@@ -58,6 +58,8 @@ _FRICTION_DESCRIPTIONS = {
     'min_peak_slip': 'Slip below which a tire never counts as past its peak',
     'peak_slip': 'Slip above which a tire counts as past its peak whatever its force does',
     'settle_s': 'Time after a sudden drop of friction during which the estimate only falls [s]',
+    'detection_hold_s': 'How long the signs of a passed peak must hold before a tire counts '
+                        'as past it [s]',
     'peak_reserve': 'Share of an identified peak kept in reserve: the limit and cap use the '
                     'identified peak times (1 - peak_reserve)',
     'relax_below_utilization': 'Utilization below which the tires count as unexcited and the '

@@ -88,6 +88,8 @@ class FrictionSettings:
         min_peak_slip: Slip below which a tire is never taken as past its peak.
         peak_slip: Slip above which a tire is taken as past its peak whatever its force does.
         settle_s: Time after a tire passes its peak during which the estimate only falls [s].
+        detection_hold_s: How long the signs of a passed peak must hold, counting the
+            interval before the first sample that shows them [s].
         peak_reserve: Share of an identified peak kept in reserve: the estimate the limit and
             cap use is the identified peak times ``1 - peak_reserve``, so that a cap at it
             holds the tire on the stable side of its force-slip curve (at the peak itself the
@@ -113,6 +115,7 @@ class FrictionSettings:
     min_peak_slip: float = 0.05
     peak_slip: float = 0.35
     settle_s: float = 0.015
+    detection_hold_s: float = 0.015
     peak_reserve: float = 0.05
     relax_below_utilization: float = 0.3
     relaxation_hold_m: float = 50.0
@@ -150,6 +153,7 @@ SETTING_RANGES: tuple[tuple[str, float, float], ...] = (
     ('min_peak_slip', 0.0, 1.0),
     ('peak_slip', 0.01, 10.0),
     ('settle_s', 0.0, 5.0),
+    ('detection_hold_s', 0.0, 1.0),
     ('peak_reserve', 0.0, 0.5),
     ('relax_below_utilization', 0.0, 1.0),
     ('relaxation_hold_m', 0.0, 100000.0),
@@ -178,17 +182,25 @@ class WheelEvidence:
 
 @dataclass(frozen=True, slots=True)
 class WheelTrack:
-    """One wheel's filtered signals, its current slip run-up and its spin episode.
+    """One wheel's filtered signals, their noise, its slip run-up and its spin episode.
 
     Attributes:
         slip: Slip through the identification low-pass.
         slip_fast: Slip through the (slower) trend low-pass ``time_constant_s``.
-        ratio: Force ratio through the identification low-pass.
+        ratio: Force ratio through the identification low-pass (made slower when the ratio is
+            noisy, see :data:`NOISE_TARGET`).
         ratio_fast: Force ratio through the trend low-pass.
+        raw: The last two raw ``(slip, ratio)`` samples, newest first, for the noise.
+        slip_noise: Variance of the slip's sample-to-sample noise (second differences).
+        ratio_noise: Variance of the force ratio's noise, likewise.
         runup_samples: Consecutive samples over which the slip has risen (0 when it has not).
         runup_ratio: Largest ratio of the run-up, its first sample left out (that one may
             straddle a sudden change of the road); 0 before the second sample.
         runup_slip: The slip at which the run-up showed ``runup_ratio``.
+        pending_s: How long the signs of a passed peak have held without a break [s]; the
+            wheel counts as past its peak once they held ``detection_hold_s``.
+        pending_low: The lowest ratio shown meanwhile.
+        pending_high: The highest ratio shown meanwhile.
         past_peak: Whether the wheel is past its peak now.
         episode_s: Time since it passed its peak [s] (meaningful while ``past_peak``).
         episode_ratio: The ratio the episode has identified.
@@ -197,16 +209,22 @@ class WheelTrack:
             road): the estimate is the lowest ratio shown meanwhile.
         settle_high: The highest ratio shown during the settle.
         best_ratio: The largest ratio the episode showed.
-        best_slip: The slip at which it did: below it the tire is back on the stable side.
+        best_slip: The slip at which it did.
     """
 
     slip: float = 0.0
     slip_fast: float = 0.0
     ratio: float = 0.0
     ratio_fast: float = 0.0
+    raw: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
+    slip_noise: float = 0.0
+    ratio_noise: float = 0.0
     runup_samples: int = 0
     runup_ratio: float = 0.0
     runup_slip: float = 0.0
+    pending_s: float = 0.0
+    pending_low: float = 0.0
+    pending_high: float = 0.0
     past_peak: bool = False
     episode_s: float = 0.0
     episode_ratio: float = 0.0
@@ -277,18 +295,62 @@ SETTLE_JUMP = 0.25
 it, the highest straddled the old road."""
 
 
+NOISE_TIME_S = 0.5
+"""Time constant of the noise estimates [s]."""
+NOISE_K = 3.0
+"""Standard deviations of noise a trend must exceed to count."""
+NOISE_TARGET = 0.02
+"""Relative noise the identification filter of the force ratio is slowed down to, at most."""
+NOISE_FLOOR = 0.005
+"""Force-ratio noise the identification filter is never asked to go below."""
+MIN_PEAK_RATIO = 0.02
+"""Force ratio below which a tire passes too little force to be past its peak (glare ice is
+about 0.05): a rolling wheel's noise is no spin."""
+
+
+SLIP_NOISE_SEED = 1e-8
+"""Variance a slip's noise estimate may grow from in one sample, from nothing."""
+RATIO_NOISE_SEED = 1e-8
+"""Variance a force ratio's noise estimate may grow from in one sample, from nothing."""
+
+
+def _noise(variance: float, second_difference: float, alpha: float, seed: float) -> float:
+    """The noise variance after one more second difference, clipped against outliers."""
+    sample = min(second_difference * second_difference / 6.0, 9.0 * variance + seed)
+    return _lowpass(variance, sample, alpha)
+
+
 def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSettings, dt: float,
-           alphas: tuple[float, float], hold: float, primed: bool) -> WheelTrack:
-    """One wheel's filters and its past-the-peak decision for one sample."""
+           alphas: tuple[float, float, float], hold: float, primed: bool) -> WheelTrack:
+    """One wheel's filters, its noise and its past-the-peak decision for one sample."""
+    raw = (evidence.slip, evidence.force_ratio)
     if not primed:
-        return WheelTrack(evidence.slip, evidence.slip, evidence.force_ratio,
-                          evidence.force_ratio)
-    identification, fast = alphas
-    slip = _lowpass(track.slip, evidence.slip, identification)
-    slip_fast = _lowpass(track.slip_fast, evidence.slip, fast)
-    ratio = _lowpass(track.ratio, evidence.force_ratio, identification)
-    ratio_fast = _lowpass(track.ratio_fast, evidence.force_ratio, fast)
+        return WheelTrack(slip=raw[0], slip_fast=raw[0], ratio=raw[1], ratio_fast=raw[1],
+                          raw=(raw, raw))
+    identification, fast, noise = alphas
+    # Second differences see noise, not trends (var = 6 sigma^2 for white noise); each one is
+    # clipped to a few times the current estimate, so that the step of an event (a surface
+    # change, a torque step) does not pass for noise, while real noise builds it up in tens of
+    # samples.
+    (slip_1, ratio_1), (slip_2, ratio_2) = track.raw
+    slip_noise = _noise(track.slip_noise, raw[0] - 2.0 * slip_1 + slip_2, noise, SLIP_NOISE_SEED)
+    ratio_noise = _noise(track.ratio_noise, raw[1] - 2.0 * ratio_1 + ratio_2, noise,
+                         RATIO_NOISE_SEED)
+    ratio_fast = _lowpass(track.ratio_fast, raw[1], fast)
+    # The identification filter is fast, but not so fast that noise swamps what it shows,
+    # and never slower than the trend filter.
+    target = max(NOISE_TARGET * abs(ratio_fast), NOISE_FLOOR)
+    ratio_alpha = identification if ratio_noise <= 0.0 else max(fast, min(
+        identification, 2.0 * target * target / (ratio_noise + target * target)))
+    slip = _lowpass(track.slip, raw[0], identification)
+    slip_fast = _lowpass(track.slip_fast, raw[0], fast)
+    ratio = _lowpass(track.ratio, raw[1], ratio_alpha)
+    slip_margin = NOISE_K * math.sqrt(slip_noise)
+    ratio_margin = NOISE_K * math.sqrt(ratio_noise * ratio_alpha / (2.0 - ratio_alpha))
     shown = max(ratio, 0.0)
+    common = {'slip': slip, 'slip_fast': slip_fast, 'ratio': ratio, 'ratio_fast': ratio_fast,
+              'raw': (raw, track.raw[0]), 'slip_noise': slip_noise,
+              'ratio_noise': ratio_noise}
     if slip > track.slip:
         runup_samples = track.runup_samples + 1
         runup_ratio, runup_slip = track.runup_ratio, track.runup_slip
@@ -296,25 +358,49 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
             runup_ratio, runup_slip = shown, slip
     else:
         runup_samples, runup_ratio, runup_slip = 0, 0.0, 0.0
+    common.update(runup_samples=runup_samples, runup_ratio=runup_ratio, runup_slip=runup_slip)
     if not track.past_peak:
         # The slip grows while the force ratio does not: dm/ds <= 0, the top of the curve.
         # Either the ratio falls below its own recent average while the slip jumps (a sudden
         # drop of friction), or the slip has grown by a good part since the run-up showed
-        # its largest ratio without the ratio rising further.
-        dropped = ratio <= ratio_fast and slip - slip_fast > settings.slope_slip_rise
-        flat = runup_ratio > 0.0 and slip > (runup_slip * (1.0 + settings.peak_slip_growth)
-                                             + settings.slope_slip_rise)
-        if (slip > settings.min_peak_slip and runup_samples > 0 and (dropped or flat)) or (
-                slip > settings.peak_slip):
+        # its largest ratio without the ratio rising further; each beyond the noise.
+        dropped = ratio < ratio_fast - ratio_margin and (
+            slip - slip_fast > settings.slope_slip_rise + slip_margin)
+        flat = runup_ratio > 0.0 and ratio <= runup_ratio * (1.0 + PEAK_RISE) and slip > (
+            runup_slip * (1.0 + settings.peak_slip_growth) + settings.slope_slip_rise
+            + slip_margin)
+        above_floor = (slip > settings.min_peak_slip + slip_margin and runup_samples > 0
+                       and ratio_fast > MIN_PEAK_RATIO)
+        # A sudden drop, or a slip beyond peak_slip, must hold a moment: one sample of a
+        # quantised wheel speed can show either. A flat run-up takes samples to build anyway.
+        jumped = (above_floor and dropped) or (slip > settings.peak_slip + slip_margin
+                                               and ratio_fast > MIN_PEAK_RATIO)
+        pending_s = track.pending_s + dt if jumped else 0.0
+        pending_low = min(track.pending_low, shown) if track.pending_s > 0.0 else shown
+        pending_high = max(track.pending_high, shown) if track.pending_s > 0.0 else shown
+        if jumped and pending_s >= settings.detection_hold_s:
+            # A sudden drop: the first of the samples that showed it may straddle the old road;
+            # the episode settles over them.
+            return WheelTrack(**common, past_peak=True, episode_s=pending_s,
+                              episode_ratio=pending_low, settling=True,
+                              settle_high=pending_high, best_ratio=pending_low,
+                              best_slip=slip)
+        if above_floor and flat:
+            if shown * (1.0 + SETTLE_JUMP) < runup_ratio:
+                # The ratio fell hard during the run-up: a sudden drop seen through noise or
+                # a slow filter. Settle as for one, from what is shown now.
+                return WheelTrack(**common, past_peak=True, episode_ratio=shown,
+                                  settling=True, settle_high=runup_ratio, best_ratio=shown,
+                                  best_slip=slip)
             start = max(runup_ratio, shown)
-            return WheelTrack(slip, slip_fast, ratio, ratio_fast, runup_samples, runup_ratio,
-                              runup_slip, past_peak=True, episode_ratio=start,
-                              settling=runup_ratio == 0.0, settle_high=start,
-                              best_ratio=start, best_slip=slip)
-        return WheelTrack(slip, slip_fast, ratio, ratio_fast, runup_samples, runup_ratio,
-                          runup_slip)
+            return WheelTrack(**common, past_peak=True, episode_ratio=start,
+                              settle_high=start, best_ratio=start, best_slip=slip)
+        return WheelTrack(**common, pending_s=pending_s, pending_low=pending_low,
+                          pending_high=pending_high)
     episode_s = track.episode_s + dt
-    settling = track.settling and episode_s <= settings.settle_s
+    # A noisy ratio has a slower identification filter: it takes that much longer to settle.
+    lag_s = 3.0 * dt / -math.log1p(-ratio_alpha) if ratio_alpha < 1.0 else 0.0
+    settling = track.settling and episode_s <= settings.settle_s + lag_s
     episode_ratio, best_ratio, best_slip = (track.episode_ratio, track.best_ratio,
                                             track.best_slip)
     settle_high = track.settle_high
@@ -335,13 +421,11 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
     # On the stable side the ratio falls with the slip (dm/ds > 0); past the peak it rises as
     # the slip falls back. Both below their recent averages: the tire is back on the stable side.
     back_on_the_stable_side = (slip < settings.peak_slip
-                               and slip_fast - slip > STABLE_SLIP_FALL
-                               and ratio < (1.0 - PEAK_RISE) * ratio_fast)
+                               and slip_fast - slip > STABLE_SLIP_FALL + slip_margin
+                               and ratio < (1.0 - PEAK_RISE) * ratio_fast - ratio_margin)
     if back_on_the_stable_side or slip <= settings.min_peak_slip:
-        return WheelTrack(slip, slip_fast, ratio, ratio_fast, runup_samples, runup_ratio,
-                          runup_slip)
-    return WheelTrack(slip, slip_fast, ratio, ratio_fast, runup_samples, runup_ratio,
-                      runup_slip, past_peak=True, episode_s=episode_s,
+        return WheelTrack(**common)
+    return WheelTrack(**common, past_peak=True, episode_s=episode_s,
                       episode_ratio=episode_ratio, settling=settling, settle_high=settle_high,
                       best_ratio=best_ratio, best_slip=best_slip)
 
@@ -363,7 +447,8 @@ def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: 
         distance_m: Distance the vehicle travelled over ``dt`` [m], for the relaxation hold.
     """
     alphas = (1.0 - math.exp(-dt / settings.identification_time_constant_s),
-              1.0 - math.exp(-dt / settings.time_constant_s))
+              1.0 - math.exp(-dt / settings.time_constant_s),
+              1.0 - math.exp(-dt / NOISE_TIME_S))
     forget = math.exp(-dt / settings.lower_bound_memory_s)
     hold = math.exp(-dt / settings.peak_memory_s)
     tracks = [_IDLE if wheel is None else _track(track, wheel, settings, dt, alphas, hold,
