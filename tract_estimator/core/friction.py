@@ -41,6 +41,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from enum import IntEnum, StrEnum
+from typing import TypedDict
 
 from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT, check_range
 
@@ -320,6 +321,21 @@ def _noise(variance: float, second_difference: float, alpha: float, seed: float)
     return _lowpass(variance, sample, alpha)
 
 
+class _Filters(TypedDict):
+    """The fields of a :class:`WheelTrack` every sample sets, whatever the episode does."""
+
+    slip: float
+    slip_fast: float
+    ratio: float
+    ratio_fast: float
+    raw: tuple[tuple[float, float], tuple[float, float]]
+    slip_noise: float
+    ratio_noise: float
+    runup_samples: int
+    runup_ratio: float
+    runup_slip: float
+
+
 def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSettings, dt: float,
            alphas: tuple[float, float, float], hold: float, primed: bool) -> WheelTrack:
     """One wheel's filters, its noise and its past-the-peak decision for one sample."""
@@ -348,9 +364,6 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
     slip_margin = NOISE_K * math.sqrt(slip_noise)
     ratio_margin = NOISE_K * math.sqrt(ratio_noise * ratio_alpha / (2.0 - ratio_alpha))
     shown = max(ratio, 0.0)
-    common = {'slip': slip, 'slip_fast': slip_fast, 'ratio': ratio, 'ratio_fast': ratio_fast,
-              'raw': (raw, track.raw[0]), 'slip_noise': slip_noise,
-              'ratio_noise': ratio_noise}
     if slip > track.slip:
         runup_samples = track.runup_samples + 1
         runup_ratio, runup_slip = track.runup_ratio, track.runup_slip
@@ -358,7 +371,10 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
             runup_ratio, runup_slip = shown, slip
     else:
         runup_samples, runup_ratio, runup_slip = 0, 0.0, 0.0
-    common.update(runup_samples=runup_samples, runup_ratio=runup_ratio, runup_slip=runup_slip)
+    common = _Filters(slip=slip, slip_fast=slip_fast, ratio=ratio, ratio_fast=ratio_fast,
+                      raw=(raw, track.raw[0]), slip_noise=slip_noise, ratio_noise=ratio_noise,
+                      runup_samples=runup_samples, runup_ratio=runup_ratio,
+                      runup_slip=runup_slip)
     if not track.past_peak:
         # The slip grows while the force ratio does not: dm/ds <= 0, the top of the curve.
         # Either the ratio falls below its own recent average while the slip jumps (a sudden
