@@ -257,6 +257,7 @@ def _usage_epilog() -> str:
         '  out wheel_loads     tract_estimator_msgs/WheelLoads    reliable, keep last 1',
         '  out traction_state  tract_estimator_msgs/TractionState reliable, keep last 1',
         '  out torque_cap      tract_estimator_msgs/TorqueCap     reliable, keep last 1',
+        '  out friction_estimate tract_estimator_msgs/FrictionEstimate reliable, keep last 1',
         '  out /diagnostics    diagnostic_msgs/DiagnosticArray    reliable, keep last 10',
         'One set of outputs per wheel_speeds message, stamped with its header stamp.',
         '',
