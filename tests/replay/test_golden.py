@@ -21,14 +21,16 @@ LOAD_RMS_TOLERANCE_PCT = {
     # Below the limit the estimator's eq 2-9 force is the truth's: only transients differ.
     'rwd_dry_launch': 1.0,
     'shifts_all_gears': 1.0,
-    # Wheelspin: the estimator caps the force at its limit, while a spinning tire past its
-    # peak passes less (0.55..0.9 of mu F_z), so the estimated load transfer is too large.
-    'rwd_wet_open': 5.0,
-    'rwd_wet_locked': 5.0,
-    'fwd_ice_launch': 2.0,
-    'awd_launch': 3.0,
-    # The estimator believes mu 0.9 on ice (0.1): it transfers load the car cannot develop.
-    'mu_step_dry_to_ice': 4.0,
+    # Wheelspin: past the peak the loads follow the observed tire force (the truth's, with
+    # the observer's 20 ms lag), so only the moments around the spin's start differ.
+    'rwd_wet_open': 1.0,
+    'rwd_wet_locked': 1.0,
+    'rwd_wet_burckhardt': 1.0,
+    'fwd_ice_launch': 1.0,
+    'mu_step_dry_to_ice': 1.0,
+    # The torque cut before the first shift: first-gear driveline inertia keeps pushing while
+    # the slip relaxes, a transient the quasi-static model does not have.
+    'awd_launch': 2.5,
 }
 """Largest RMS load error per wheel [% of mean true load], as bags/README.md states."""
 

@@ -18,6 +18,7 @@ from tract_estimator.sim import (
     SCENARIOS,
     FrictionProfile,
     GearSchedule,
+    LoadSensitiveTire,
     LongitudinalSimulator,
     MagicFormula,
     Scenario,
@@ -221,3 +222,19 @@ def test_limited_slip_wheels_separate_then_relock() -> None:
     after = [(left, right) for time_s, left, right, _ in history if time_s >= relocked[0]]
     assert all(left == pytest.approx(right, abs=1e-9) for left, right in after)
     assert all(stuck for time_s, _, _, stuck in history if time_s >= relocked[0])
+
+
+def test_load_sensitive_tire_peaks_at_mu_fz_at_its_nominal_load() -> None:
+    """Burckhardt shape normalised to a peak of mu F_z at F_z0; lighter wheels grip more."""
+    tire = LoadSensitiveTire(nominal_load_n=4000.0)
+    slips = [index / 1000.0 for index in range(1, 1000)]
+    peak = max(tire.force_n(0.5, 4000.0, slip) for slip in slips)
+    assert peak == pytest.approx(0.5 * 4000.0, rel=1e-4)
+    light = max(tire.force_n(0.5, 2000.0, slip) for slip in slips) / 2000.0
+    heavy = max(tire.force_n(0.5, 6000.0, slip) for slip in slips) / 6000.0
+    assert light > 0.5 > heavy
+    assert tire.force_n(0.5, 4000.0, 1.0) / peak < 0.7  # spinning: far below the peak
+    assert tire.force_n(0.5, 4000.0, -0.1) == -tire.force_n(0.5, 4000.0, 0.1)
+    step = 1e-6
+    numeric = (tire.force_n(0.5, 4000.0, 0.05 + step) - tire.force_n(0.5, 4000.0, 0.05)) / step
+    assert tire.slope_n(0.5, 4000.0, 0.05) == pytest.approx(numeric, rel=1e-3)

@@ -11,7 +11,7 @@ from tract_estimator.sim.scenarios import (
     TorqueProfile,
     scenario,
 )
-from tract_estimator.sim.tire import MagicFormula
+from tract_estimator.sim.tire import LoadSensitiveTire, MagicFormula, Tire
 from tract_estimator.sim.vehicle import LongitudinalSimulator, SensorNoise, SimSample, SimSettings
 
 __all__ = [
@@ -19,6 +19,7 @@ __all__ = [
     'SIM_EPOCH_NS',
     'FrictionProfile',
     'GearSchedule',
+    'LoadSensitiveTire',
     'LongitudinalSimulator',
     'MagicFormula',
     'RecordSummary',
@@ -26,6 +27,7 @@ __all__ = [
     'SensorNoise',
     'SimSample',
     'SimSettings',
+    'Tire',
     'TorqueProfile',
     'record_scenario',
     'scenario',

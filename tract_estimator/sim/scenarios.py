@@ -12,6 +12,8 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass
 
+from tract_estimator.sim.tire import LoadSensitiveTire, Tire
+
 
 def _interpolate(points: tuple[tuple[float, float], ...], x: float) -> float:
     """Piecewise-linear value at ``x`` through ``points`` (x ascending), held at both ends."""
@@ -121,6 +123,7 @@ class Scenario:
         torque: Driver's requested torque.
         gears: Gear schedule.
         friction: True road friction along the road.
+        tire: The tire model, when not the simulator settings' (:class:`MagicFormula`).
     """
 
     name: str
@@ -130,6 +133,7 @@ class Scenario:
     torque: TorqueProfile
     gears: GearSchedule
     friction: FrictionProfile
+    tire: Tire | None = None
 
 
 _LAUNCH = GearSchedule(((0.0, 1), (4.0, 2)))
@@ -190,6 +194,16 @@ SCENARIOS: tuple[Scenario, ...] = (
         torque=TorqueProfile(((0.0, 0.0), (0.5, 0.0), (1.5, 150.0), (10.0, 150.0))),
         gears=GearSchedule(((0.0, 1), (4.0, 2))),
         friction=FrictionProfile(((0.0, 0.9), (25.0, 0.1)))),
+    Scenario(
+        name='rwd_wet_burckhardt',
+        description='Gillespie RWD car on a wet road (mu 0.5) with a load-sensitive Burckhardt '
+                    'tire (its spinning force falls to 0.65 of the peak): full torque spins the '
+                    'light rear wheel',
+        params='bags/gillespie_rwd_wet.yaml', duration_s=10.0,
+        torque=TorqueProfile(((0.0, 0.0), (0.5, 0.0), (1.5, 260.0), (6.0, 260.0),
+                              (7.0, 60.0))),
+        gears=_LAUNCH, friction=FrictionProfile(((0.0, 0.5),)),
+        tire=LoadSensitiveTire(nominal_load_n=3900.0)),
 )
 """The committed scenarios of ``bags/``, in the order ``bags/README.md`` lists them."""
 

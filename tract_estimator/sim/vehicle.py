@@ -52,7 +52,7 @@ from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import Layout, TractionParams
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS
 from tract_estimator.sim.scenarios import Scenario
-from tract_estimator.sim.tire import MagicFormula
+from tract_estimator.sim.tire import MagicFormula, Tire
 
 RPM = 2.0 * math.pi / 60.0
 """One revolution per minute in rad/s."""
@@ -87,7 +87,7 @@ class SimSettings:
             [m/s], the estimator's default so true and estimated slip compare.
         engine_speed_limit_radps: Rev limiter cut-off [rad/s].
         limiter_band_radps: Width of the limiter's fade below the cut-off [rad/s].
-        tire: Force-curve shape.
+        tire: Force-curve shape, unless the scenario brings its own tire.
         noise: Measurement noise, None for exact measurements.
     """
 
@@ -204,6 +204,7 @@ class LongitudinalSimulator:
         self.params = params
         self.scenario = scenario
         self.settings = settings or SimSettings()
+        self.tire: Tire = scenario.tire if scenario.tire is not None else self.settings.tire
         self.model = VehicleModel.from_params(params)
         self._axles = [
             _Axle((0, 1), self.model.front.drive_share, self.model.front.bias_ratio, True),
@@ -293,12 +294,12 @@ class LongitudinalSimulator:
         floor = settings.slip_speed_floor_mps
         denominator = max(abs(speed), floor)
         forces, d_omega, d_speed = [0.0] * 4, [0.0] * 4, [0.0] * 4
+        tire = self.tire
         for wheel in range(4):
-            peak = frictions[wheel] * max(loads[wheel], 0.0)
             slip = (self.omega[wheel] * radius - speed) / denominator
-            forces[wheel] = peak * settings.tire.force_ratio(slip)
+            forces[wheel] = tire.force_n(frictions[wheel], loads[wheel], slip)
             # Past the peak the slope is negative: left explicit, so the step stays well posed.
-            slope = peak * max(settings.tire.slope(slip), 0.0)
+            slope = max(tire.slope_n(frictions[wheel], loads[wheel], slip), 0.0)
             d_omega[wheel] = slope * radius / denominator
             if abs(speed) > floor:
                 d_speed[wheel] = -slope * self.omega[wheel] * radius / (speed * abs(speed))
