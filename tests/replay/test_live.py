@@ -20,6 +20,7 @@ import pytest
 from tract_estimator.bag.mcap_bag import BagReader
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
+from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.replay import ReplaySettings, ReplaySummary, replay_offline
 from tract_estimator.replay.golden import read_expectation
 from tract_estimator.replay.live import LiveReplaySummary, replay_live
@@ -31,12 +32,9 @@ TOLERANCE = 1e-9
 """Largest difference of any output field, absolute and relative; live and offline run the same
 code on the same float64 values, so they agree exactly and this only guards the comparison."""
 
-FIELDS = {
-    'wheel_loads': ('front_left', 'front_right', 'rear_left', 'rear_right'),
-    'traction_state': ('drive_force_n', 'traction_limit_n', 'margin', 'speed_mps',
-                       'accel_mps2', 'friction_coefficient', 'slip_ratio', 'status'),
-    'torque_cap': ('max_torque_nm', 'active'),
-}
+FIELDS = {output.topic: tuple(field.name for field in output.layout.fields)
+          for output in OUTPUTS}
+"""Every field of every output topic, friction_estimate included."""
 
 
 def _params_of(name: str) -> Path:
