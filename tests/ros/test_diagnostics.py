@@ -67,6 +67,9 @@ def test_levels_stale_ok_warn(ros: Ros) -> None:
     assert values['callback errors'] == '0'
     assert float(values['minimum margin']) > 0.0
     assert float(values['engine_torque age [s]']) > 0.0
+    assert values['friction source'] == 'PRIOR'  # gripping: the estimate rests on the prior
+    assert float(values['friction coefficient']) == node.estimator.params.road.friction_coefficient
+    assert float(values['friction std']) > 0.0
     assert set(values) >= {f'{name} {key}' for name in ('engine_torque', 'gear', 'wheel_speeds')
                            for key in ('rate [Hz]', 'age [s]', 'received', 'rejected',
                                        'last rejection')}

@@ -114,6 +114,10 @@ class TractionDiagnostics:
             KeyValue(key='last status', value=last.status.name if last else 'n/a'),
             KeyValue(key='friction coefficient',
                      value=f'{last.record.friction_coefficient:g}' if last else 'n/a'),
+            KeyValue(key='friction std',
+                     value=f'{last.record.friction_std:g}' if last else 'n/a'),
+            KeyValue(key='friction source',
+                     value=last.record.friction_source.name if last else 'n/a'),
             KeyValue(key='outputs published', value=str(self.outputs_published)),
             KeyValue(key='callback errors', value=str(self.callback_errors)),
         ]
