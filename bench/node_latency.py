@@ -105,7 +105,7 @@ class _Probe:
             WheelSpeeds,
         )
 
-        from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
+        from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
 
         self._types = (EngineTorque, GearState, WheelSpeeds)
         self.context = Context()

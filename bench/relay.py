@@ -14,7 +14,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from tract_estimator_msgs.msg import TorqueCap, WheelSpeeds
 
-from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
+from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
 
 
 class Relay(Node):

@@ -12,7 +12,8 @@ from rclpy.node import Node
 from tract_estimator_msgs.msg import TractionState
 
 from tests.ros.harness import RWD_CONFIG
-from tract_estimator.player.process import NodeProcess, NodeProcessError
+from tract_estimator.player.errors import NodeProcessError, NodeRefusedError
+from tract_estimator.player.process import NodeProcess
 
 
 def _spinner(executor: SingleThreadedExecutor) -> Callable[[float], None]:
@@ -37,15 +38,16 @@ def test_node_matches_then_exits_zero_on_stop(make_ros_node: Callable[[str], Nod
 
 def test_invalid_parameters_are_reported_with_the_nodes_words(
         tmp_path: Path, ros_executor: SingleThreadedExecutor, ros_env: dict[str, str]) -> None:
-    """A node refusing its parameters raises NodeProcessError naming code, file and parameter."""
+    """A node refusing its parameters raises NodeRefusedError naming code, file and parameter."""
     bad = tmp_path / 'bad.yaml'
     bad.write_text(RWD_CONFIG.read_text(encoding='utf-8').replace(
         'friction_coefficient: 0.62', 'friction_coefficient: 3.0'), encoding='utf-8')
     process = NodeProcess(bad, env=ros_env)
     with process, pytest.raises(NodeProcessError) as caught:
         process.wait_until(lambda: False, spin=_spinner(ros_executor))
+    assert isinstance(caught.value, NodeRefusedError)
     message = str(caught.value)
-    assert 'exited with code 1 at start-up' in message
+    assert 'exited with code 1 at start-up: its parameters are invalid' in message
     assert str(bad) in message
     assert 'road.friction_coefficient = 3.0' in message
     process.close()
@@ -58,6 +60,7 @@ def test_missing_parameter_file_is_exit_code_two(tmp_path: Path,
     process = NodeProcess(tmp_path / 'absent.yaml', env=ros_env)
     with process, pytest.raises(NodeProcessError) as caught:
         process.wait_until(lambda: False, spin=_spinner(ros_executor))
+    assert isinstance(caught.value, NodeRefusedError)
     assert 'exited with code 2 at start-up' in str(caught.value)
     assert 'params file' in str(caught.value)
     process.close()

@@ -59,5 +59,5 @@ def test_node_that_cannot_start_gives_a_clear_error(local_ros: int, tmp_path: Pa
         prototype_run(with_duration(prototype_scenario('rwd_wet'), 0.1), configuration,
                       BUILTIN_CONTROLLERS['cap'], label='cap', live=True)
     message = str(caught.value)
-    assert 'the estimator node exited (code 1)' in message
+    assert 'the tract_estimator node exited with code 1 at start-up' in message
     assert 'diagnostics.period_s' in message

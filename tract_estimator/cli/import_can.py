@@ -11,17 +11,15 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from tract_estimator.bag.errors import BagError
 from tract_estimator.can import (
     LOG_FORMATS,
-    CanInputError,
     ImportInterrupted,
     TireRadius,
     import_can_log,
     load_database,
     load_signal_map,
 )
-from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.params_file import load_params
@@ -60,9 +58,9 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(handler=run)
 
 
-def _error(message: str) -> int:
+def _error(message: str, code: ExitCode = ExitCode.BAD_INPUT) -> int:
     print(f'{_PROG}: {message}', file=sys.stderr)
-    return ExitCode.BAD_INPUT
+    return code
 
 
 def _overwrites_an_input(arguments: argparse.Namespace) -> Path | None:
@@ -84,7 +82,7 @@ def run(arguments: argparse.Namespace) -> int:
         try:
             params = load_params(arguments.params)
         except ParameterFileError as err:
-            return _error(str(err))
+            return _error(str(err), exit_code(err))
         vehicle_radius = TireRadius(params.vehicle.tire_radius_m,
                                     f'vehicle.tire_radius_m of {arguments.params}')
     stop_requested = False
@@ -107,9 +105,9 @@ def run(arguments: argparse.Namespace) -> int:
         progress.close()
         print(f'{_PROG}: interrupted; {arguments.out} was not written', file=sys.stderr)
         return ExitCode.INTERRUPTED
-    except (CanInputError, BagError) as err:
+    except HANDLED_ERRORS as err:
         progress.close()
-        return _error(str(err))
+        return _error(str(err), exit_code(err))
     finally:
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, previous_term)

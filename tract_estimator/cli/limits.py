@@ -7,7 +7,7 @@ import json
 import sys
 from typing import TYPE_CHECKING
 
-from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.cli.exit_codes import ExitCode, exit_code
 from tract_estimator.config.params_file import load_params
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.loads import WHEEL_NAMES
@@ -93,7 +93,7 @@ def run(arguments: argparse.Namespace) -> int:
             params = params.with_friction(arguments.mu)
     except ParameterError as err:
         print(f'tract limits: {err}', file=sys.stderr)
-        return ExitCode.BAD_INPUT
+        return exit_code(err)
     result = steady_state_limits(VehicleModel.from_params(params))
     if arguments.json:
         print(json.dumps(limits_document(params, result), indent=2))

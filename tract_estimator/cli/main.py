@@ -1,7 +1,9 @@
 """Entry point of the ``tract`` command.
 
 Each subcommand lives in its own module exposing ``register(subparsers)``, which adds its parser
-and sets ``handler``, a function taking the parsed arguments and returning the exit code.
+and sets ``handler``, a function taking the parsed arguments and returning the exit code. An
+error of :data:`~tract_estimator.cli.exit_codes.EXIT_CODES` that a handler lets through is
+printed as one line and exits with the table's code, as the handlers' own reports do.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 
 SUBCOMMAND_MODULES = (
     'tract_estimator.cli.limits',
@@ -60,6 +62,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return int(ExitCode.OK)
+    except KeyboardInterrupt:
+        print(f'tract {parsed.command}: interrupted', file=sys.stderr)
+        return int(ExitCode.INTERRUPTED)
+    except HANDLED_ERRORS as err:
+        print(f'tract {parsed.command}: {err}', file=sys.stderr)
+        return int(exit_code(err))
 
 
 if __name__ == '__main__':

@@ -7,16 +7,13 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from tract_estimator.bag.errors import BagError
-from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
-from tract_estimator.core.errors import ParameterError
 from tract_estimator.prototype.controllers import (
     BUILTIN_CONTROLLERS,
     ControllerFactory,
     load_controller,
 )
-from tract_estimator.prototype.errors import ControllerLoadError, PrototypeError
 from tract_estimator.prototype.metrics import format_table, ideal_launch, metrics_json
 from tract_estimator.prototype.scenarios import PROTOTYPE_SCENARIOS, prototype_scenario
 from tract_estimator.prototype.session import (
@@ -91,7 +88,7 @@ def _report(outcome: PrototypeRun) -> str:
 
 
 def run(arguments: argparse.Namespace) -> int:
-    """Run the chosen controllers; 0 on success, 1 if a run fails, 2 on bad arguments."""
+    """Run the chosen controllers; the exit code of :mod:`~tract_estimator.cli.exit_codes`."""
     if arguments.list:
         for candidate in PROTOTYPE_SCENARIOS:
             print(f'{candidate.name:<20} {candidate.description}')
@@ -110,9 +107,9 @@ def run(arguments: argparse.Namespace) -> int:
     except KeyError as err:
         print(f'tract prototype: {err.args[0]}', file=sys.stderr)
         return ExitCode.BAD_INPUT
-    except (ParameterError, ControllerLoadError, PrototypeError) as err:
+    except HANDLED_ERRORS as err:
         print(f'tract prototype: {err}', file=sys.stderr)
-        return ExitCode.BAD_INPUT
+        return exit_code(err)
     outcomes: list[PrototypeRun] = []
     for label, factory in controllers:
         progress = ProgressBar(f'{scenario.name} {label}' + (' (live)' if arguments.live
@@ -125,14 +122,10 @@ def run(arguments: argparse.Namespace) -> int:
             progress.close()
             print('tract prototype: interrupted', file=sys.stderr)
             return ExitCode.INTERRUPTED
-        except ControllerLoadError as err:
-            progress.close()
-            print(f'tract prototype: {err}', file=sys.stderr)
-            return ExitCode.BAD_INPUT
-        except (PrototypeError, BagError) as err:
+        except HANDLED_ERRORS as err:
             progress.close()
             print(f'tract prototype: {label}: {err}', file=sys.stderr)
-            return ExitCode.FAILED
+            return exit_code(err)
         progress.close()
     try:
         ideal = ideal_launch(scenario, configuration.params)

@@ -14,8 +14,7 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from tract_estimator.bag.errors import BagError
-from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.estimator_settings import load_settings
@@ -66,13 +65,13 @@ def register(subparsers: Any) -> None:
 
 
 def run(arguments: argparse.Namespace) -> int:
-    """Run the replay; 0 on success, 2 on a bad bag or parameter file, 130 when interrupted."""
+    """Run the replay; the exit code of :mod:`~tract_estimator.cli.exit_codes`."""
     try:
         params = load_params(arguments.params)
         estimator_settings = load_settings(arguments.params)
     except ParameterFileError as err:
         print(f'tract replay: {err}', file=sys.stderr)
-        return ExitCode.BAD_INPUT
+        return exit_code(err)
     if not arguments.live and arguments.diagnostics:
         print('tract replay: --diagnostics needs --live', file=sys.stderr)
         return ExitCode.BAD_INPUT
@@ -94,20 +93,14 @@ def run(arguments: argparse.Namespace) -> int:
     try:
         if arguments.live:
             # rclpy loads only here: an offline replay needs no ROS.
-            from tract_estimator.player.process import NodeProcessError
-            from tract_estimator.replay.live import LiveReplayError, LiveSettings, replay_live
+            from tract_estimator.replay.live import LiveSettings, replay_live
 
-            try:
-                result = replay_live(
-                    arguments.bag, arguments.params, arguments.out,
-                    settings=LiveSettings(namespace=arguments.namespace,
-                                          response_timeout_s=arguments.timeout,
-                                          record_diagnostics=arguments.diagnostics),
-                    log=log, progress=progress, should_stop=lambda: stop_requested)
-            except (NodeProcessError, LiveReplayError) as err:
-                progress.close()
-                print(f'tract replay: {err}', file=sys.stderr)
-                return ExitCode.BAD_INPUT
+            result = replay_live(
+                arguments.bag, arguments.params, arguments.out,
+                settings=LiveSettings(namespace=arguments.namespace,
+                                      response_timeout_s=arguments.timeout,
+                                      record_diagnostics=arguments.diagnostics),
+                log=log, progress=progress, should_stop=lambda: stop_requested)
             summary: ReplaySummary = result.summary
             live_text, live_dict = result.live_text(), result.live_dict()
             node_exit_code = result.node_exit_code
@@ -117,10 +110,10 @@ def run(arguments: argparse.Namespace) -> int:
                 settings=ReplaySettings(estimator=estimator_settings,
                                         namespace=arguments.namespace),
                 log=log, progress=progress, should_stop=lambda: stop_requested)
-    except BagError as err:
+    except HANDLED_ERRORS as err:
         progress.close()
         print(f'tract replay: {err}', file=sys.stderr)
-        return ExitCode.BAD_INPUT
+        return exit_code(err)
     finally:
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, previous_term)
@@ -147,5 +140,5 @@ def run(arguments: argparse.Namespace) -> int:
     if node_exit_code != 0:
         print(f'tract replay: the node exited with code {node_exit_code} when stopped',
               file=sys.stderr)
-        return ExitCode.BAD_INPUT
+        return ExitCode.FAILED
     return ExitCode.OK

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from tract_estimator.bag.errors import BagError
-from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.cli.exit_codes import ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.params_file import load_params
@@ -83,5 +83,5 @@ def run(arguments: argparse.Namespace) -> int:
         except (ParameterFileError, BagError) as err:
             progress.close()
             print(f'tract sim: {err}', file=sys.stderr)
-            return ExitCode.BAD_INPUT
+            return exit_code(err)
     return ExitCode.OK

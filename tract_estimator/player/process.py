@@ -22,6 +22,8 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Self
 
+from tract_estimator.player.errors import NodeProcessError, NodeRefusedError
+
 NODE_MODULE = 'tract_estimator.ros.node'
 
 STARTUP_TIMEOUT_S = 30.0
@@ -34,8 +36,9 @@ OUTPUT_TAIL_CHARS = 4000
 """How much of the end of the node's output an error message quotes [characters]."""
 
 
-class NodeProcessError(RuntimeError):
-    """The node process could not be started, exited early, or did not become ready."""
+_REFUSALS = {1: 'its parameters are invalid',
+             2: 'its arguments or parameter file were refused'}
+"""What the node's exit codes at start-up mean (``docs/node.md``)."""
 
 
 class NodeProcess:
@@ -122,15 +125,20 @@ class NodeProcess:
         text = self.output().strip()
         return '...' + text[-chars:] if len(text) > chars else text
 
-    def exit_error(self, when: str) -> NodeProcessError:
-        """The error for a node that exited (code known) ``when`` (``'at start-up'`` ...)."""
+    def exit_error(self, when: str, *, starting: bool = False) -> NodeProcessError:
+        """The error for a node that exited (code known) ``when`` (``'at start-up'`` ...).
+
+        At start-up (``starting``) the node's own exit codes mean it refused its input: 1 its
+        parameters, 2 its arguments or parameter file; that is a :class:`NodeRefusedError`.
+        """
         code = self.returncode
         text = self.output_tail()
-        reason = {1: 'its parameters are invalid', 2: 'its arguments or parameter file were '
-                  'refused'}.get(code or 0, 'it failed')
-        message = (f'the tract_estimator node exited with code {code} {when}: {reason} '
-                   f'(parameter file {self.params_file})')
-        return NodeProcessError(f'{message}; it said:\n{text}' if text else message)
+        reason = _REFUSALS.get(code or 0) if starting else None
+        message = (f'the tract_estimator node exited with code {code} {when}: '
+                   f'{reason or "it failed"} (parameter file {self.params_file})')
+        if text:
+            message = f'{message}; it said:\n{text}'
+        return NodeRefusedError(message) if reason else NodeProcessError(message)
 
     def wait_until(self, ready: Callable[[], bool], *, spin: Callable[[float], None],
                    timeout_s: float = STARTUP_TIMEOUT_S, what: str = 'ready') -> None:
@@ -143,12 +151,14 @@ class NodeProcess:
             what: What is awaited, for the error message.
 
         Raises:
-            NodeProcessError: The node exited first (with its output), or the time ran out.
+            NodeRefusedError: The node exited first refusing its parameters or arguments (with
+                its output).
+            NodeProcessError: The node exited first otherwise, or the time ran out.
         """
         deadline = time.monotonic() + timeout_s
         while not ready():
             if self.poll() is not None:
-                raise self.exit_error('at start-up')
+                raise self.exit_error('at start-up', starting=True)
             if time.monotonic() > deadline:
                 raise NodeProcessError(f'the tract_estimator node was not {what} within '
                                        f'{timeout_s:g} s (parameter file {self.params_file})')

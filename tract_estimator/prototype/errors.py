@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from tract_estimator.player.errors import LiveRunError
+
+__all__ = ['ControllerLoadError', 'ControllerSettingsError', 'LiveLoopError', 'PrototypeError']
+
 
 class PrototypeError(RuntimeError):
     """A closed-loop run that cannot start or cannot go on; the message says why."""
@@ -27,5 +31,7 @@ class ControllerSettingsError(PrototypeError, ValueError):
         super().__init__('\n  '.join([header, *self.problems]))
 
 
-class LiveLoopError(PrototypeError):
-    """The estimator node of a ``--live`` run did not start, answer in time, or kept running."""
+LiveLoopError = LiveRunError
+"""The error of a ``--live`` run whose node did not start, answer in time, or kept running:
+:class:`~tract_estimator.player.errors.LiveRunError`, the one error of both live players (this
+name is kept for existing callers; it is no PrototypeError)."""

@@ -165,7 +165,7 @@ def run_closed_loop(scenario: PrototypeScenario, params: TractionParams,
 
     Raises:
         PrototypeError: The controller returned a non-finite command.
-        LiveLoopError: From a live link, when the node does not answer.
+        LiveRunError: From a live link, when the node does not answer.
     """
     sim_scenario = scenario.scenario
     simulator = LongitudinalSimulator(params, sim_scenario, settings)

@@ -117,7 +117,9 @@ def prototype_run(scenario: PrototypeScenario, configuration: PrototypeConfigura
     obeys, and the in-process Estimator shadows it to check that both agree.
 
     Raises:
-        PrototypeError: A controller or live-loop failure (LiveLoopError for the latter).
+        PrototypeError: A controller failure.
+        LiveRunError: A live run whose node did not start, match or answer (NodeRefusedError
+            when it refused its parameter file).
         BagError: The bag cannot be written.
     """
     controller = factory(configuration.controller)

@@ -10,11 +10,19 @@ their CDR bytes offline.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
-from tract_estimator_msgs.msg import FrictionEstimate, TorqueCap, TractionState, WheelLoads
+from tract_estimator_msgs.msg import (
+    EngineTorque,
+    FrictionEstimate,
+    GearState,
+    TorqueCap,
+    TractionState,
+    WheelLoads,
+    WheelSpeeds,
+)
 
 from tract_estimator.messages.cdr import split_stamp
 from tract_estimator.messages.layouts import message_values, time_ns
@@ -25,10 +33,20 @@ from tract_estimator.messages.topics import (
     TRACTION_STATE_TYPE,
     WHEEL_LOADS_TYPE,
 )
-from tract_estimator.runtime import GearSample, OutputRecord, TorqueSample, WheelSpeedSample
+from tract_estimator.runtime import (
+    GearSample,
+    InputName,
+    OutputRecord,
+    TorqueSample,
+    WheelSpeedSample,
+)
 
-if TYPE_CHECKING:
-    from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
+INPUT_MESSAGE_TYPES: dict[InputName, type[Any]] = {
+    InputName.ENGINE_TORQUE: EngineTorque,
+    InputName.GEAR: GearState,
+    InputName.WHEEL_SPEEDS: WheelSpeeds,
+}
+"""The rclpy class of each input, by its (relative) topic name."""
 
 OUTPUT_MESSAGE_TYPES: dict[str, type[Any]] = {
     TORQUE_CAP_TYPE: TorqueCap,

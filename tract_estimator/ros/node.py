@@ -30,13 +30,6 @@ from rclpy.executors import (
     SingleThreadedExecutor,
 )
 from rclpy.node import Node
-from rclpy.qos import (
-    DurabilityPolicy,
-    HistoryPolicy,
-    QoSProfile,
-    ReliabilityPolicy,
-    qos_profile_sensor_data,
-)
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
@@ -61,6 +54,7 @@ from tract_estimator.ros.parameters import (
     plain_value,
     usage_lines,
 )
+from tract_estimator.ros.qos import DIAGNOSTICS_QOS, INPUT_QOS, OUTPUT_QOS
 from tract_estimator.runtime import Estimator, InputName
 
 if TYPE_CHECKING:
@@ -69,29 +63,6 @@ if TYPE_CHECKING:
     from rclpy.parameter import Parameter
 
 NODE_NAME = 'tract_estimator'
-
-INPUT_QUEUE_DEPTH = 100
-"""Depth of the input subscriptions. Still sensor-data QoS (best effort, volatile); the depth is
-only the reader's local queue, deeper than the profile's 5 so that a 1 kHz burst survives a
-short stall of the executor (a GC pause, a parameter update) without losing samples."""
-
-INPUT_QOS = QoSProfile(
-    history=qos_profile_sensor_data.history,
-    depth=INPUT_QUEUE_DEPTH,
-    reliability=qos_profile_sensor_data.reliability,
-    durability=qos_profile_sensor_data.durability)
-"""QoS of ``engine_torque``, ``gear`` and ``wheel_speeds``: ``qos_profile_sensor_data``, depth
-:data:`INPUT_QUEUE_DEPTH`."""
-
-OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
-"""QoS of ``wheel_loads``, ``traction_state`` and ``torque_cap``: reliable, keep last 1."""
-
-DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                             reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.VOLATILE)
-"""QoS of ``/diagnostics``: reliable, keep last 10 (as diagnostic_updater)."""
 
 ERROR_LOG_THROTTLE_S = 5.0
 """Least time between two logs of caught callback exceptions [s]; all are counted."""
