@@ -31,10 +31,9 @@ def run(sections: Sequence[str], *, quick: bool, build_dir: Path) -> list[Row]:
     rows: list[Row] = []
     build_dir.mkdir(parents=True, exist_ok=True)
     if 'core' in sections:
-        _log('core: scalar and batch evaluation ...')
+        _log('core: scalar evaluation ...')
         cost = core_cost.measure(PARAMS, number=200 if quick else 20_000,
-                                 repeat=2 if quick else 5,
-                                 batch_points=1000 if quick else 200_000)
+                                 repeat=2 if quick else 5)
         rows += core_cost.rows(cost)
     short_s, long_s = (2.0, 6.0) if quick else (60.0, 3600.0)
     if 'replay' in sections:

@@ -11,7 +11,6 @@ from bench.table import COLUMNS, Row, format_table
 EXPECTED_ROWS = (
     'core: evaluate, one scalar update [us]',
     'core: Estimator.on_wheel_speeds [us]',
-    'core: evaluate_batch',
     'replay: shifts_all_gears.mcap (sim, truth) [msg/s]',
     'replay: shifts_all_gears.mcap (sim, truth), real-time factor',
     'replay: synthetic',

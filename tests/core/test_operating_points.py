@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
 from tests.core.vehicles import CONFIG_DIR
 from tract_estimator.config.params_file import load_params
-from tract_estimator.core.batch import evaluate_batch
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.limits import traction_limit
@@ -59,34 +57,17 @@ def test_reverse_while_rolling_forward_uses_the_travel_direction() -> None:
 
 @pytest.mark.parametrize('mu', [math.nan, 0.0, -0.5, 3.0])
 def test_friction_out_of_range_is_refused(mu: float) -> None:
-    """A friction coefficient outside (0, 2] raises, on both paths, naming the value."""
+    """A friction coefficient outside (0, 2] raises, naming the value."""
     with pytest.raises(OperatingPointError, match=r'friction_coefficient = '):
         evaluate(PICKUP, engine_torque_nm=100.0, gear=1, wheel_speeds_radps=ROLLING_5MPS,
                  friction_coefficient=mu)
-    with pytest.raises(OperatingPointError, match=r'friction_coefficient = '):
-        evaluate_batch(PICKUP, engine_torque_nm=[100.0, 100.0], gear=[1, 1],
-                       wheel_speeds_radps=[ROLLING_5MPS, ROLLING_5MPS],
-                       friction_coefficient=[0.8, mu])
 
 
 def test_slip_floor_must_be_positive() -> None:
-    """A zero slip floor would divide by zero at standstill: refused on both paths."""
+    """A zero slip floor would divide by zero at standstill: refused."""
     with pytest.raises(OperatingPointError, match=r'slip_speed_floor_mps = 0\.0'):
         evaluate(PICKUP, engine_torque_nm=0.0, gear=1, wheel_speeds_radps=(0.0,) * 4,
                  slip_speed_floor_mps=0.0)
-    with pytest.raises(OperatingPointError, match=r'slip_speed_floor_mps = 0\.0'):
-        evaluate_batch(PICKUP, engine_torque_nm=[0.0], gear=[1],
-                       wheel_speeds_radps=[(0.0,) * 4], slip_speed_floor_mps=0.0)
-
-
-def test_batch_refuses_fractional_gears_and_mismatched_shapes() -> None:
-    """Gear 1.5 is not truncated to 1, and arrays of different lengths do not broadcast."""
-    with pytest.raises(OperatingPointError, match=r'gear = 1\.5: must be a whole number'):
-        evaluate_batch(PICKUP, engine_torque_nm=[10.0], gear=np.array([1.5]),
-                       wheel_speeds_radps=[ROLLING_5MPS])
-    with pytest.raises(OperatingPointError, match=r'must be \(n,\), \(n,\) and \(n, 4\)'):
-        evaluate_batch(PICKUP, engine_torque_nm=[10.0, 20.0], gear=[1],
-                       wheel_speeds_radps=[ROLLING_5MPS, ROLLING_5MPS])
 
 
 def test_drive_slip_counts_reverse_wheelspin() -> None:
@@ -116,11 +97,6 @@ def test_driveline_losses_oppose_the_flow_of_power(torque_nm: float) -> None:
     force = ideal_tractive_force_n(torque_nm, gear, PICKUP.tire_radius_m)
     assert_allclose(engine_torque_for_force_nm(force, gear, PICKUP.tire_radius_m, 0.0),
                     torque_nm, rtol=1e-12)
-    batch = evaluate_batch(PICKUP, engine_torque_nm=[torque_nm], gear=[2],
-                           wheel_speeds_radps=[ROLLING_5MPS])
-    point = evaluate(PICKUP, engine_torque_nm=torque_nm, gear=2,
-                     wheel_speeds_radps=ROLLING_5MPS)
-    assert_allclose(batch.drive_force_n[0], point.drive_force_n, rtol=1e-12)
 
 
 def test_awd_speed_under_engine_braking_takes_the_fastest_wheel() -> None:
@@ -132,9 +108,6 @@ def test_awd_speed_under_engine_braking_takes_the_fastest_wheel() -> None:
     braking = evaluate(awd, engine_torque_nm=-100.0, gear=2, wheel_speeds_radps=speeds)
     assert_allclose(driving.speed_mps, 27.0 * radius)
     assert_allclose(braking.speed_mps, 30.0 * radius)
-    batch = evaluate_batch(awd, engine_torque_nm=[100.0, -100.0], gear=[2, 2],
-                           wheel_speeds_radps=[speeds, speeds])
-    assert_allclose(batch.speed_mps, [27.0 * radius, 30.0 * radius])
 
 
 def test_awd_reverse_drive_takes_the_slowest_wheel() -> None:

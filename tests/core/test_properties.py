@@ -4,15 +4,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
 
 from tests.core.vehicles import traction_params
-from tract_estimator.core.batch import evaluate_batch
 from tract_estimator.core.cap import torque_cap_nm
-from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.limits import LimitReason, traction_limit
 from tract_estimator.core.loads import wheel_loads
 from tract_estimator.core.model import VehicleModel
@@ -150,31 +147,3 @@ def test_limit_binds_its_constraint(params: TractionParams, mu: float, direction
         axle_load = loads[f'{axle.name}_left'] + loads[f'{axle.name}_right']
         assert_allclose(axle.drive_share * abs(limit.force_n), mu * axle_load, rtol=1e-9,
                         atol=1e-9 * model.weight_normal_n)
-
-
-@settings(max_examples=40, deadline=None)
-@given(params=traction_params(), seed=st.integers(0, 2**32 - 1))
-def test_batch_agrees_with_scalar(params: TractionParams, seed: int) -> None:
-    """The vectorised path equals the scalar one to 1e-9 at random operating points."""
-    model = VehicleModel.from_params(params)
-    rng = np.random.default_rng(seed)
-    count = 64
-    torque = rng.uniform(-400.0, 900.0, count)
-    gears = rng.integers(-1, params.drivetrain.gear_count + 1, count)
-    speeds = rng.uniform(-30.0, 160.0, (count, 4))
-    speeds[:8] = 0.0
-    mu = rng.uniform(0.05, 1.8, count)
-    batch = evaluate_batch(model, engine_torque_nm=torque, gear=gears,
-                           wheel_speeds_radps=speeds, friction_coefficient=mu)
-    for i in range(count):
-        point = evaluate(model, engine_torque_nm=float(torque[i]), gear=int(gears[i]),
-                         wheel_speeds_radps=tuple(speeds[i]),
-                         friction_coefficient=float(mu[i]))
-        expected = [point.speed_mps, point.drive_force_n, point.transmitted_force_n,
-                    point.accel_mps2, point.limit.force_n, point.margin, point.torque_cap_nm,
-                    *point.loads.as_tuple(), *point.slip_ratio]
-        actual = [batch.speed_mps[i], batch.drive_force_n[i], batch.transmitted_force_n[i],
-                  batch.accel_mps2[i], batch.limit_force_n[i], batch.margin[i],
-                  batch.torque_cap_nm[i], *batch.loads_n[i], *batch.slip_ratio[i]]
-        assert_allclose(actual, expected, rtol=1e-9, atol=1e-9)
-        assert bool(batch.cap_active[i]) == point.cap_active

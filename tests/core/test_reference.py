@@ -31,13 +31,44 @@ from tract_estimator.core.units import (
     NEWTON_METRE_PER_FOOT_POUND,
     NEWTON_METRE_PER_INCH_POUND,
     STANDARD_GRAVITY_MPS2,
+    ft_lb_per_deg_to_nm_per_rad,
     lbf_to_n,
     mps_to_mph,
     n_to_lbf,
+    weight_lbf_to_mass_kg,
 )
 
 BOOK_TOLERANCE = 5e-3
 """Relative tolerance on the book's figures, which it rounds to three or four digits."""
+
+
+@pytest.mark.parametrize(
+    ('params', 'weight_lbf', 'rear_lbf', 'inches', 'roll_ft_lb_per_deg', 'final_drive'),
+    [
+        (gillespie_rwd(), 3950.0, 1850.0, (108.0, 21.0, 59.0, 13.0), (1150.0, 280.0), 2.90),
+        (gillespie_fwd(), 3100.0, 1150.0, (105.0, 19.0, 60.0, 12.59), (950.0, 620.0), 3.70),
+    ],
+)
+def test_the_example_files_are_the_books_cars(
+        params: TractionParams, weight_lbf: float, rear_lbf: float,
+        inches: tuple[float, float, float, float], roll_ft_lb_per_deg: tuple[float, float],
+        final_drive: float) -> None:
+    """config/gillespie_*.yaml hold the book's W, L, h, t, r, K_phi and N_f, converted to SI."""
+    vehicle = params.vehicle
+    wheelbase_in, height_in, track_in, radius_in = inches
+    assert_allclose(vehicle.mass_kg, weight_lbf_to_mass_kg(weight_lbf), rtol=1e-5)
+    assert_allclose([vehicle.wheelbase_m, vehicle.cg_height_m, vehicle.track_front_m,
+                     vehicle.track_rear_m, vehicle.tire_radius_m],
+                    [length * METRE_PER_INCH for length in
+                     (wheelbase_in, height_in, track_in, track_in, radius_in)], rtol=1e-5)
+    assert_allclose(vehicle.cg_to_front_axle_m,
+                    wheelbase_in * rear_lbf / weight_lbf * METRE_PER_INCH, rtol=1e-5)
+    assert_allclose([vehicle.roll_stiffness_front_nm_per_rad,
+                     vehicle.roll_stiffness_rear_nm_per_rad],
+                    [ft_lb_per_deg_to_nm_per_rad(value) for value in roll_ft_lb_per_deg],
+                    rtol=1e-5)
+    assert_allclose(params.drivetrain.final_drive_ratio, final_drive)
+    assert params.road.friction_coefficient == 0.62
 
 
 @pytest.mark.parametrize(

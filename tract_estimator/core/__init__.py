@@ -5,18 +5,15 @@ No ROS, no clocks, no logging: everything here can be imported and tested withou
 
 from __future__ import annotations
 
-from tract_estimator.core.batch import BatchEstimate, evaluate_batch
 from tract_estimator.core.cap import torque_cap_nm, traction_margin
 from tract_estimator.core.drive import accel_mps2, drive_force_n
 from tract_estimator.core.driveline import (
     NEUTRAL,
     REVERSE,
     GearModel,
-    engine_speed_radps,
     engine_torque_for_force_nm,
     ideal_tractive_force_n,
     rotating_mass_kg,
-    tractive_force_n,
     wheel_speed_radps,
     wheel_torque_nm,
 )
@@ -43,7 +40,6 @@ __all__ = [
     'WHEEL_NAMES',
     'AxleModel',
     'AxleType',
-    'BatchEstimate',
     'Differential',
     'DrivetrainParams',
     'Estimate',
@@ -61,10 +57,8 @@ __all__ = [
     'WheelLoads',
     'accel_mps2',
     'drive_force_n',
-    'engine_speed_radps',
     'engine_torque_for_force_nm',
     'evaluate',
-    'evaluate_batch',
     'front_axle_load_n',
     'ideal_tractive_force_n',
     'rotating_mass_kg',
@@ -73,7 +67,6 @@ __all__ = [
     'torque_cap_nm',
     'traction_limit',
     'traction_margin',
-    'tractive_force_n',
     'vehicle_speed_mps',
     'wheel_loads',
     'wheel_speed_radps',

@@ -99,11 +99,6 @@ def gear_model(vehicle: VehicleParams, drivetrain: DrivetrainParams, gear: int) 
                      driveline_inertia_kgm2=driveline_inertia_kgm2(drivetrain, ratio))
 
 
-def engine_speed_radps(wheel_speed_radps: float, overall_ratio: float) -> float:
-    """Engine speed omega_e = N_t N_f omega_w [rad/s] (eq 2-8a)."""
-    return overall_ratio * wheel_speed_radps
-
-
 def wheel_speed_radps(engine_speed_radps: float, overall_ratio: float) -> float:
     """Wheel speed omega_w = omega_e / (N_t N_f) [rad/s] (eq 2-8a); needs a gear engaged."""
     return engine_speed_radps / overall_ratio
@@ -128,16 +123,6 @@ def ideal_tractive_force_n(engine_torque_nm: float, gear: GearModel,
     Engine braking divides by the efficiency instead (see :func:`wheel_torque_nm`).
     """
     return wheel_torque_nm(engine_torque_nm, gear) / tire_radius_m
-
-
-def tractive_force_n(engine_torque_nm: float, gear: GearModel, tire_radius_m: float,
-                     accel_mps2: float) -> float:
-    """Tractive force at the ground, less what accelerates the rotating parts [N] (eq 2-9).
-
-    ``F_x = T_e N_tf eta_tf / r - M_r a_x`` with ``M_r`` the gear's rotating mass.
-    """
-    return (ideal_tractive_force_n(engine_torque_nm, gear, tire_radius_m)
-            - gear.rotating_mass_kg * accel_mps2)
 
 
 def engine_torque_for_force_nm(force_n: float, gear: GearModel, tire_radius_m: float,

@@ -184,7 +184,11 @@ class VehicleModel:
         return direction * resistive + self.weight_grade_n
 
     def pitch_offset_n(self, direction: int, speed_mps: float) -> float:
-        """The pitch force at zero drive force [N] (see :func:`loads.axle_loads`)."""
+        """The pitch force at zero drive force [N].
+
+        See :func:`~tract_estimator.core.loads.front_axle_load_n`, which adds the share of the
+        drive force (:attr:`pitch_slope`) to it.
+        """
         drag = direction * self.drag_n_per_mps2 * speed_mps * speed_mps
         return (-self.pitch_slope * self.road_load_n(direction, speed_mps)
                 + self.weight_grade_n + drag)

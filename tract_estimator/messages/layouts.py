@@ -74,11 +74,6 @@ class MessageLayout:
     type_name: str
     fields: tuple[FieldLayout, ...]
 
-    @property
-    def value_count(self) -> int:
-        """Number of primitive values after the header (arrays count each element)."""
-        return sum(field.count for field in self.fields)
-
 
 _F = Primitive.FLOAT64
 _WHEEL_FIELDS = tuple(FieldLayout(name, _F) for name in

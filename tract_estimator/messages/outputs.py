@@ -124,9 +124,6 @@ OUTPUTS: tuple[OutputTopic, ...] = (TORQUE_CAP, TRACTION_STATE, WHEEL_LOADS, FRI
 """Every output topic, in the order the node publishes them (the cap first: it is what a
 torque controller waits for)."""
 
-OUTPUTS_BY_TOPIC: dict[str, OutputTopic] = {output.topic: output for output in OUTPUTS}
-"""The output topics by relative name."""
-
 
 def message_columns(type_name: str) -> tuple[str, ...]:
     """CSV columns of a message of one of our types, as an output topic of that type names them.
@@ -171,8 +168,8 @@ def record_from_values(values: Mapping[str, Sequence[Value]], *, stamp_ns: int,
     """The record that a set of output messages describes.
 
     Args:
-        values: Each output topic's flat field values (as :func:`~messages.cdr.decode` gives
-            them), by relative topic name.
+        values: Each output topic's flat field values (as
+            :func:`~tract_estimator.messages.cdr.decode` gives them), by relative topic name.
         stamp_ns: Their common stamp [ns].
         engine_torque_nm: The torque the estimate used (not published: the sender's) [N m].
         gear: The gear the estimate used (likewise).

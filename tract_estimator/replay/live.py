@@ -42,8 +42,8 @@ __all__ = ['LiveReplayError', 'LiveReplaySummary', 'LiveSettings', 'replay_live'
 DIAGNOSTICS_TYPE = 'diagnostic_msgs/msg/DiagnosticArray'
 
 LiveReplayError = LiveRunError
-"""The error of a live replay that could not go on: :class:`~tract_estimator.player.errors.
-LiveRunError` (this name is kept for existing callers)."""
+"""The error of a live replay that could not go on, another name of
+:class:`~tract_estimator.player.errors.LiveRunError` kept for existing callers."""
 
 
 @dataclass(frozen=True, slots=True)
