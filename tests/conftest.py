@@ -1,7 +1,11 @@
 """Fixtures shared by every test: a ROS environment that stays on this machine.
 
-rclpy is imported inside the fixtures only, so tests that do not use them (the physics core's)
-never load it.
+The one set of ROS fixtures of the suite, all on the one domain allocator
+(:func:`tests.ros_fixtures.next_test_domain_id`): ``ros_domain_id`` (this test's domain),
+``ros_env`` (a subprocess's environment), ``ros_context``, ``ros_executor`` and
+``make_ros_node`` (rclpy in this test's own context), and ``ros`` (the node tests' harness,
+:class:`tests.ros.harness.Ros`, with discovery OFF). rclpy is imported inside the fixtures
+only, so tests that do not use them (the physics core's) never load it.
 """
 
 from __future__ import annotations
@@ -21,6 +25,8 @@ if TYPE_CHECKING:
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
+
+    from tests.ros.harness import Ros
 
 # CI machines are small and busy: no per-example deadline, and the same examples every run.
 settings.register_profile('ci', deadline=None, derandomize=True, print_blob=True)
@@ -46,8 +52,26 @@ def ros_environment() -> Iterator[None]:
 
 @pytest.fixture
 def ros_domain_id() -> int:
-    """A ROS domain id of this test's own, in 1..101 and never 57 (see ``ros_fixtures``)."""
+    """A ROS domain id of this test's own, in 1..101, never 57 nor the session's domain."""
     return next_test_domain_id()
+
+
+@pytest.fixture
+def ros(ros_domain_id: int, monkeypatch: pytest.MonkeyPatch) -> Iterator[Ros]:
+    """The node tests' harness in this test's domain, discovery OFF (call ``init`` first).
+
+    ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF`` are set for the test, so rclpy
+    in this process talks to itself only; a test that starts another process sets LOCALHOST.
+    """
+    from tests.ros.harness import Ros
+
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain_id))
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')
+    harness = Ros(ros_domain_id)
+    try:
+        yield harness
+    finally:
+        harness.close()
 
 
 @pytest.fixture

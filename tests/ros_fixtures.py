@@ -1,9 +1,11 @@
 """Helpers for tests that talk over real rclpy publishers and subscriptions.
 
-The pytest fixtures built on these live in ``tests/conftest.py``: ``ros_domain_id``,
-``ros_env`` (for subprocesses), ``ros_context``, ``ros_executor`` and ``make_ros_node``.
-Each test gets its own ``rclpy.context.Context`` in its own ROS domain, so tests neither
-share rclpy state nor hear each other, nor any other ROS program on the machine.
+:func:`next_test_domain_id` is the test suite's one allocator of ROS domains. The pytest
+fixtures built on it live in ``tests/conftest.py``: ``ros_domain_id``, ``ros_env`` (for
+subprocesses), ``ros_context``, ``ros_executor``, ``make_ros_node`` and ``ros`` (the node
+tests' threaded harness, ``tests/ros/harness.py``). Each test gets its own
+``rclpy.context.Context`` in its own ROS domain, so tests neither share rclpy state nor hear
+each other, nor any other ROS program on the machine.
 
 Example::
 
@@ -27,10 +29,13 @@ if TYPE_CHECKING:
 
     from rclpy.executors import Executor
 
-# The ROS domain that the Makefile gives interactive use (`make demo`); tests stay off it, and
-# off 0, the default domain of every other ROS program. Up to 101 the DDS ports of all
-# participants stay below the Linux ephemeral port range.
-RESERVED_DOMAIN_IDS = frozenset({0, 57})
+# The ROS domain that the Makefile gives interactive use (`make demo`, 57) and the one the test
+# session was started in (`make test ROS_DOMAIN_ID=12`); tests stay off both, and off 0, the
+# default domain of every other ROS program. Up to 101 the DDS ports of all participants stay
+# below the Linux ephemeral port range.
+_SESSION_DOMAIN = os.environ.get('ROS_DOMAIN_ID', '').strip()
+RESERVED_DOMAIN_IDS = frozenset({0, 57, *([int(_SESSION_DOMAIN)] if _SESSION_DOMAIN.isdigit()
+                                          else [])})
 TEST_DOMAIN_IDS = tuple(d for d in range(102) if d not in RESERVED_DOMAIN_IDS)
 
 _domain_counter = itertools.count()
@@ -45,7 +50,7 @@ def next_test_domain_id() -> int:
     start far apart.
 
     Returns:
-        A domain id in 1..101 that is not 57.
+        A domain id in 1..101 that is not 57 nor the session's ``ROS_DOMAIN_ID``.
     """
     index = (os.getpid() + next(_domain_counter)) % len(TEST_DOMAIN_IDS)
     return TEST_DOMAIN_IDS[index]

@@ -1,14 +1,14 @@
-"""Helpers of the node tests: isolated rclpy contexts, spinning executors, a probe node.
+"""Helpers of the node tests: an rclpy context with executors spinning in threads, a probe node.
 
-Every context gets its own ROS domain (60..100, derived from the pid) and, unless a test asks
-for LOCALHOST, ``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF``: DDS never leaves the process or machine.
+The ``ros`` fixture (``tests/conftest.py``) builds a :class:`Ros` in the test's own ROS domain,
+from the one allocator of the test suite (:func:`tests.ros_fixtures.next_test_domain_id`), with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=OFF`` unless the test asks for LOCALHOST: DDS never leaves the
+process or machine.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-import os
 import threading
 import time
 from collections.abc import Callable
@@ -35,14 +35,6 @@ from tract_estimator_msgs.msg import (
 REPO_ROOT = Path(__file__).resolve().parents[2]
 CONFIG_DIR = REPO_ROOT / 'config'
 RWD_CONFIG = CONFIG_DIR / 'gillespie_rwd.yaml'
-
-_domain_offsets = itertools.count()
-
-
-def unique_domain_id() -> int:
-    """A ROS domain id in 60..100 that differs between tests of one run and between runs."""
-    return 60 + (os.getpid() + 7 * next(_domain_offsets)) % 41
-
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float = 5.0) -> bool:
     """Poll ``predicate`` every 5 ms until it holds or ``timeout_s`` passes; its last value."""

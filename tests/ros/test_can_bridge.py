@@ -29,7 +29,7 @@ from tract_estimator.config.params_file import load_params
 from tract_estimator.ros.can_bridge import CanBridgeNode
 from tract_estimator.runtime import Estimator, GearSample, TorqueSample, WheelSpeedSample
 
-from .harness import REPO_ROOT, RWD_CONFIG, Ros, unique_domain_id, wait_until
+from .harness import REPO_ROOT, RWD_CONFIG, Ros, wait_until
 
 PROCESS_TIMEOUT_S = 20.0
 STEP_TIMEOUT_S = 10.0
@@ -161,8 +161,7 @@ def test_bridge_over_a_virtual_bus_feeds_the_estimator_process(
         ros: Ros, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Frames in, the node process's outputs out: equal to the estimator run offline."""
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    domain = unique_domain_id()
-    ros.domain_id = domain
+    domain = ros.domain_id
     namespace = f'/can{os.getpid()}'
     channel = f'bridge-e2e-{os.getpid()}'
     car = toyota()
@@ -372,8 +371,7 @@ def test_bridge_process_reports_stale_signals_and_stops_cleanly(
         ros: Ros, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, signum: int) -> None:
     """As its own process: /diagnostics WARN (nothing on its bus yet); the signal: exit 0."""
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    domain = unique_domain_id()
-    ros.domain_id = domain
+    domain = ros.domain_id
     namespace = f'/cbp{os.getpid()}'
     process = subprocess.Popen(
         [*_bridge_command(tmp_path, '-r', f'__ns:={namespace}', '-p',
@@ -409,10 +407,10 @@ def test_bridge_process_reports_stale_signals_and_stops_cleanly(
                  id='integer-for-double'),
 ])
 def test_unusable_configuration_exits_1_naming_the_problem(
-        tmp_path: Path, extra: list[str], expected: str) -> None:
+        tmp_path: Path, extra: list[str], expected: str, ros_domain_id: int) -> None:
     """Missing files, an interface python-can lacks, a mistyped value: exit 1, one reason."""
     result = subprocess.run(_bridge_command(tmp_path, *extra), capture_output=True, text=True,
-                            timeout=PROCESS_TIMEOUT_S, env=_environment(unique_domain_id()),
+                            timeout=PROCESS_TIMEOUT_S, env=_environment(ros_domain_id),
                             cwd=REPO_ROOT, check=False)
     assert result.returncode == 1, result.stdout + result.stderr
     output = result.stdout + result.stderr
@@ -420,14 +418,14 @@ def test_unusable_configuration_exits_1_naming_the_problem(
     assert 'Traceback' not in output
 
 
-def test_bad_map_stops_the_bridge_naming_map_and_key(tmp_path: Path) -> None:
+def test_bad_map_stops_the_bridge_naming_map_and_key(tmp_path: Path, ros_domain_id: int) -> None:
     """The map is checked against the DBC at start: exit 1 with the map's one-line error."""
     command = _bridge_command(tmp_path)
     map_path = tmp_path / 'toyota_map.yaml'
     map_path.write_text(map_path.read_text(encoding='utf-8').replace('S6: 6', 'S9: 9'),
                         encoding='utf-8')
     result = subprocess.run(command, capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S,
-                            env=_environment(unique_domain_id()), cwd=REPO_ROOT, check=False)
+                            env=_environment(ros_domain_id), cwd=REPO_ROOT, check=False)
     assert result.returncode == 1
     assert (f"{map_path}: gear.values.S9: 'S9' is not a value name of GEAR_PACKET.SPORT_GEAR"
             in result.stdout + result.stderr)
@@ -438,10 +436,10 @@ def test_bad_map_stops_the_bridge_naming_map_and_key(tmp_path: Path) -> None:
                  id='tract-can-bridge'),
     pytest.param([*_command('tract_can_bridge', 'tract_estimator.ros.can_bridge'), '--help'],
                  id='console-script')])
-def test_help_describes_topics_and_parameters(command: list[str]) -> None:
+def test_help_describes_topics_and_parameters(command: list[str], ros_domain_id: int) -> None:
     """``tract can-bridge --help`` and the console script list topics and parameters."""
     result = subprocess.run(command, capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S,
-                            env=_environment(unique_domain_id()), cwd=REPO_ROOT, check=False)
+                            env=_environment(ros_domain_id), cwd=REPO_ROOT, check=False)
     assert result.returncode == 0, result.stderr
     for text in ('tract_can_bridge', 'engine_torque', 'wheel_speeds', '/diagnostics',
                  'can.interface', 'can.channel', 'can.bitrate', 'can.dbc_file', 'can.map_file',

@@ -18,7 +18,7 @@ from tract_estimator.config.params_file import load_params
 from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.model import VehicleModel
 
-from .harness import REPO_ROOT, RWD_CONFIG, Ros, assert_close, unique_domain_id
+from .harness import REPO_ROOT, RWD_CONFIG, Ros, assert_close
 
 PROCESS_TIMEOUT_S = 20.0
 
@@ -46,9 +46,9 @@ def _run(command: list[str], domain_id: int) -> subprocess.CompletedProcess[str]
     pytest.param([sys.executable, '-m', 'tract_estimator.cli.main', 'node', '--help'],
                  id='tract-node'),
     pytest.param([*_node_command(), '--help'], id='console-script')])
-def test_help_exits_zero_and_describes_the_node(command: list[str], domain_id: int) -> None:
+def test_help_exits_zero_and_describes_the_node(command: list[str], ros_domain_id: int) -> None:
     """`tract node --help` and the console script print topics and parameters and exit 0."""
-    result = _run(command, domain_id)
+    result = _run(command, ros_domain_id)
     assert result.returncode == 0, result.stderr
     for text in ('tract_estimator', 'wheel_speeds', 'torque_cap', 'road.friction_coefficient',
                  'estimator.engine_torque_timeout_s', 'diagnostics.period_s', '--executor'):
@@ -56,7 +56,7 @@ def test_help_exits_zero_and_describes_the_node(command: list[str], domain_id: i
 
 
 def test_invalid_parameter_file_exits_nonzero_naming_parameters(tmp_path: Path,
-                                                                domain_id: int) -> None:
+                                                                ros_domain_id: int) -> None:
     """A file with bad values stops the node with exit 1 and names each bad parameter."""
     text = RWD_CONFIG.read_text(encoding='utf-8').replace(
         'friction_coefficient: 0.62', 'friction_coefficient: 3.0').replace(
@@ -64,7 +64,7 @@ def test_invalid_parameter_file_exits_nonzero_naming_parameters(tmp_path: Path,
         'cg_height_m: 0.5334', 'cg_height_m: -0.5')
     bad = tmp_path / 'bad.yaml'
     bad.write_text(text, encoding='utf-8')
-    result = _run([*_node_command(), '--ros-args', '--params-file', str(bad)], domain_id)
+    result = _run([*_node_command(), '--ros-args', '--params-file', str(bad)], ros_domain_id)
     assert result.returncode == 1
     output = result.stdout + result.stderr
     for name in ('road.friction_coefficient', 'vehicle.mass_kg', 'vehicle.cg_height_m',
@@ -73,10 +73,10 @@ def test_invalid_parameter_file_exits_nonzero_naming_parameters(tmp_path: Path,
     assert 'Traceback' not in output
 
 
-def test_unreadable_parameter_file_exits_two(tmp_path: Path, domain_id: int) -> None:
+def test_unreadable_parameter_file_exits_two(tmp_path: Path, ros_domain_id: int) -> None:
     """A missing parameter file is an argument error (exit 2) with rcl's reason, no traceback."""
     result = _run([*_node_command(), '--ros-args', '--params-file', str(tmp_path / 'no.yaml')],
-                  domain_id)
+                  ros_domain_id)
     assert result.returncode == 2
     assert 'params file' in result.stderr
     assert 'Traceback' not in result.stderr
@@ -87,8 +87,7 @@ def test_two_processes_at_the_limit_then_sigint(ros: Ros, monkeypatch: pytest.Mo
                                                 executor: str) -> None:
     """Across processes: outputs at the first-gear cap equal the core's; SIGINT exits 0."""
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    domain = unique_domain_id()
-    ros.domain_id = domain
+    domain = ros.domain_id
     namespace = f'/p{os.getpid()}'
     params = load_params(RWD_CONFIG)
     model = VehicleModel.from_params(params)

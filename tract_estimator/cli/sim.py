@@ -39,7 +39,7 @@ def register(subparsers: Any) -> None:
                         help='record the topics under this namespace (default: root)')
     parser.add_argument('--update-expected', action='store_true',
                         help='also replay each bag with its parameter file and write '
-                             'OUT_DIR/<name>.expected.json, the golden-test numbers')
+                             'OUT_DIR/<name>.expected.json, the change-detection numbers')
     parser.set_defaults(handler=run)
 
 

@@ -1,9 +1,11 @@
-"""Golden expectations of the committed bags: ``bags/<name>.expected.json``.
+"""Stored expectations of the committed bags, for change detection: ``bags/<name>.expected.json``.
 
 Each file holds the summary numbers a replay of the bag with its own parameter file must
-reproduce, with the tolerances they are compared at. The replay is deterministic, so the
-tolerances only absorb last-bit differences between floating-point libraries: one output
-period for times, 1e-6 for the margin, 0.01 percentage points for load errors.
+reproduce, with the tolerances they are compared at. They are written by this code, so they
+detect change rather than error (``tests/replay/test_change_detection.py``). The replay is
+deterministic, so the tolerances only absorb last-bit differences between floating-point
+libraries: one output period for times, 1e-6 for the margin, 0.01 percentage points for load
+errors.
 Regenerate with ``tract sim --all --out-dir bags --update-expected``.
 """
 

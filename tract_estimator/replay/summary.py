@@ -42,7 +42,7 @@ class WheelLoadError:
 
 @dataclass(frozen=True, slots=True)
 class ReplaySummary:
-    """The numbers a replay prints and the golden tests compare.
+    """The numbers a replay prints and the change-detection test compares.
 
     Attributes:
         bag: The input bag.

@@ -1,4 +1,9 @@
-"""Golden replays of the committed scenario bags, and the load error against their truth."""
+"""The committed scenario bags: the estimate against the simulator's truth, and decoding.
+
+The truth here is the simulator's (``tract_estimator.sim``, which shares the core's model of the
+car but has its own tires and integration); the stored summaries are compared in
+``test_change_detection.py``.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ from rosbags.highlevel import AnyReader
 from tract_estimator.config.params_file import load_params
 from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.replay import ReplaySummary, replay_offline
-from tract_estimator.replay.golden import differences, read_expectation
+from tract_estimator.replay.golden import read_expectation
 from tract_estimator.sim.scenarios import SCENARIOS
 
 NAMES = [scenario.name for scenario in SCENARIOS]
@@ -39,16 +44,6 @@ def _replay(repo_root: Path, name: str, out: Path) -> ReplaySummary:
     expected = read_expectation(repo_root / 'bags' / f'{name}.expected.json')
     return replay_offline(repo_root / 'bags' / f'{name}.mcap',
                           load_params(repo_root / expected['params']), out)
-
-
-@pytest.mark.parametrize('name', NAMES)
-def test_bag_matches_its_expectation(repo_root: Path, tmp_path: Path, name: str) -> None:
-    """Each committed bag replays to its golden summary numbers, within their tolerances."""
-    expected = read_expectation(repo_root / 'bags' / f'{name}.expected.json')
-    summary = _replay(repo_root, name, tmp_path / 'out.mcap')
-    assert differences(expected, summary) == []
-    assert summary.status_counts['ok'] == summary.outputs
-    assert summary.truth_compared == summary.outputs
 
 
 @pytest.mark.parametrize('name', NAMES)
