@@ -1,4 +1,4 @@
-# The example vehicle of interfaces.md: a 1500 kg rear-drive saloon with a solid rear axle.
+# The example vehicle of docs/interfaces.md: a 1500 kg rear-drive saloon with a solid rear axle.
 /**:
   ros__parameters:
     vehicle:

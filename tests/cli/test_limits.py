@@ -28,7 +28,7 @@ def test_table_shows_the_book_limit(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_json_has_the_contract_keys(capsys: pytest.CaptureFixture[str]) -> None:
-    """--json prints one object with the keys interfaces.md promises."""
+    """--json prints one object with the keys docs/interfaces.md promises."""
     assert main(['limits', '--params', str(CONFIG_DIR / 'gillespie_fwd.yaml'), '--json']) == 0
     document = json.loads(capsys.readouterr().out)
     assert_allclose(document['traction_limit_n'], lbf_to_n(1087.0), rtol=5e-3)

@@ -28,7 +28,7 @@ def test_every_shipped_config_loads(name: str) -> None:
 
 
 def test_default_is_the_interfaces_example() -> None:
-    """config/default.yaml holds the values listed in interfaces.md."""
+    """config/default.yaml holds the values listed in docs/interfaces.md."""
     params = load_params(CONFIG_DIR / 'default.yaml')
     assert params.vehicle.mass_kg == 1500.0
     assert params.drivetrain.layout is Layout.RWD

@@ -1,4 +1,4 @@
-"""The messages and topics of tract_estimator_msgs as the project's interfaces.md lists them.
+"""The messages and topics of tract_estimator_msgs as docs/interfaces.md lists them.
 
 Other software depends on these names and types, and recorded bags carry them: the tests
 compare the generated message classes and the installed definitions against this table.
@@ -75,7 +75,7 @@ INPUT_MESSAGES = ('EngineTorque', 'GearState', 'WheelSpeeds')
 
 @dataclass(frozen=True)
 class Topic:
-    """One topic of the node, as interfaces.md lists it.
+    """One topic of the node, as docs/interfaces.md lists it.
 
     Attributes:
         name: Relative topic name, so that a namespace or a remap moves it.

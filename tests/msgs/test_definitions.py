@@ -1,4 +1,4 @@
-"""The generated classes and installed definitions of tract_estimator_msgs match interfaces.md."""
+"""The generated classes and installed definitions of tract_estimator_msgs: docs/interfaces.md."""
 
 from __future__ import annotations
 

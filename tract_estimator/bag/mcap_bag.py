@@ -66,7 +66,7 @@ class OfferedQos(StrEnum):
     """The publisher QoS a channel records, as rosbag2 sees it through discovery."""
 
     SENSOR_DATA = 'best_effort'
-    """Sensor data (best effort), the inputs of ``interfaces.md``."""
+    """Sensor data (best effort), the inputs of ``docs/interfaces.md``."""
     RELIABLE = 'reliable'
     """Reliable, the estimator's outputs."""
 

@@ -1,7 +1,7 @@
 """Every vehicle, drivetrain and road parameter: name, ROS type, default and description.
 
 One table serves the YAML loader (types, required keys) and the node (parameter declarations
-with descriptors). Defaults are the example vehicle of ``interfaces.md``. Physical validity
+with descriptors). Defaults are the example vehicle of ``docs/interfaces.md``. Physical validity
 (positive mass, CG inside the wheelbase, ...) is checked by the core's dataclasses, which know
 the relations between parameters.
 """

@@ -1,6 +1,6 @@
 """Vehicle, drivetrain and road parameters, in SI units, validated once at construction.
 
-The field names are those of the ROS parameter file in ``interfaces.md`` (``vehicle.mass_kg``
+The field names are those of the ROS parameter file in ``docs/interfaces.md`` (``vehicle.mass_kg``
 and so on), so that a problem can be reported under the dotted name the user wrote.
 """
 

@@ -1,4 +1,4 @@
-"""Topic names and message types of ``interfaces.md``, plus the simulator's truth topics.
+"""Topic names and message types of ``docs/interfaces.md``, plus the simulator's truth topics.
 
 Names are relative, as the node uses them; :func:`topic_name` puts them under a namespace the
 way a recorded bag shows them (``/wheel_speeds`` in the root namespace, ``/car1/wheel_speeds``

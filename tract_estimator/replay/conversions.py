@@ -1,7 +1,7 @@
 """Bag messages -> runtime samples: decoded by any decoder, or straight from our CDR layouts.
 
 Decoded messages are read by field name only (``header.stamp.sec``, ``torque_nm``, ...), so any
-decoder's objects work, as long as the type has the fields of ``interfaces.md``.
+decoder's objects work, as long as the type has the fields of ``docs/interfaces.md``.
 """
 
 from __future__ import annotations
@@ -54,14 +54,14 @@ class InputMessage:
 
 
 def to_input(name: InputName, message: Any, log_time_ns: int, *, topic: str) -> InputMessage:
-    """Convert a decoded input message; BagError if it lacks a field of ``interfaces.md``."""
+    """Convert a decoded input message; BagError if it lacks a field of ``docs/interfaces.md``."""
     try:
         stamp = header_stamp_ns(message) or log_time_ns
         frame_id = str(message.header.frame_id)
         sample = sample_from_values(name, stamp, message_values(INPUT_LAYOUTS[name], message))
     except (AttributeError, TypeError, ValueError) as err:
         raise BagError(f'topic {topic}: message at log time {log_time_ns} ns lacks the fields '
-                       f'of {name} in interfaces.md ({err})') from err
+                       f'of {name} in docs/interfaces.md ({err})') from err
     return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=frame_id, sample=sample)
 
 

@@ -4,7 +4,7 @@ It converts each input message to a sample, hands it to
 :class:`tract_estimator.runtime.Estimator`, and publishes one WheelLoads, TractionState and
 TorqueCap per ``wheel_speeds`` message, stamped with that message's stamp. The physics and the
 input checks are the estimator's; this module only does ROS plumbing. Topics, types and QoS
-are those of ``interfaces.md``; ``docs/node.md`` describes them with the parameters.
+are those of ``docs/interfaces.md``; ``docs/node.md`` describes them with the parameters.
 
 Run it as ``tract_estimator_node``, ``tract node`` or ``python -m tract_estimator.ros.node``,
 each followed by ``--ros-args ...``.
