@@ -7,6 +7,7 @@ call.
 from __future__ import annotations
 
 import timeit
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -37,8 +38,8 @@ class CoreCost:
     on_wheel_speeds_us: float
 
 
-def _best_us(call: object, number: int, repeat: int) -> float:
-    timer = timeit.Timer(call)  # type: ignore[arg-type]
+def _best_us(call: Callable[[], object], number: int, repeat: int) -> float:
+    timer = timeit.Timer(call)
     return min(timer.repeat(repeat=repeat, number=number)) / number * 1e6
 
 

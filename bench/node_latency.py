@@ -21,8 +21,13 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bench.table import Row, checked
+
+if TYPE_CHECKING:
+    from std_msgs.msg import Header
+    from tract_estimator_msgs.msg import TorqueCap, TractionState
 
 P99_TARGET = 1.10
 """Target: the node's p99 latency at 1 kHz at most this factor of the relay's."""
@@ -136,18 +141,18 @@ class _Probe:
         except (ExternalShutdownException, RuntimeError):
             pass
 
-    def _on_cap(self, msg: object) -> None:
+    def _on_cap(self, msg: TorqueCap) -> None:
         now = time.perf_counter_ns()
-        stamp = msg.header.stamp  # type: ignore[attr-defined]
+        stamp = msg.header.stamp
         sent = self.sent_ns.get(stamp.sec * 1_000_000_000 + stamp.nanosec)
         if sent is not None:
             self.latencies_ns.append(now - sent)
 
-    def _on_state(self, msg: object) -> None:
-        if msg.status == 0:  # type: ignore[attr-defined]
+    def _on_state(self, msg: TractionState) -> None:
+        if msg.status == 0:
             self.ok_states += 1
 
-    def header(self, stamp_ns: int) -> object:
+    def header(self, stamp_ns: int) -> Header:
         from builtin_interfaces.msg import Time
         from std_msgs.msg import Header
 

@@ -12,6 +12,7 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.utilities import try_shutdown
 from tract_estimator_msgs.msg import TorqueCap, WheelSpeeds
 
 from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
@@ -42,8 +43,8 @@ def main() -> int:
         pass
     finally:
         executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        Node.destroy_node(node)  # rclpy's own, unannotated: called on its class (pyproject.toml)
+        try_shutdown()
     return 0
 
 

@@ -50,7 +50,7 @@ def _params_for(bag: Path) -> Path:
     if beside.is_file():
         return beside
     expected = json.loads(bag.with_suffix('.expected.json').read_text(encoding='utf-8'))
-    return REPO / expected['params']
+    return REPO / str(expected['params'])
 
 
 def _replay(bag: Path, params: Path, noise: float, quantum: float,

@@ -373,7 +373,7 @@ def initial_state(model: Any, speed_mps: float) -> list[float]:
 def derivatives(model: Any, state: Sequence[float],
                 wheel_torques_nm: Sequence[float]) -> list[float]:
     """d(state)/dt of the package's model, straight line, with the wheel torques applied."""
-    rates = vehicle_dynamics_mb(list(state), [0.0, 0.0], model)
+    rates: list[float] = vehicle_dynamics_mb(list(state), [0.0, 0.0], model)
     for index in HELD_STATES:
         rates[index] = 0.0
     for index, torque in zip(X_OMEGA, wheel_torques_nm, strict=True):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import pytest
 from mcap.records import Schema
@@ -21,7 +22,8 @@ from tract_estimator.messages.layouts import LAYOUTS
 STAMP_NS = 1_700_000_012_345_678_901
 
 
-def _decode(type_name: str, data: bytes):  # type: ignore[no-untyped-def]
+def _decode(type_name: str, data: bytes) -> Any:
+    """Decoded by mcap_ros2, whose objects have the fields of the schema (any type)."""
     definition = message_definition(type_name)
     schema = Schema(id=1, name=definition.type_name, encoding='ros2msg',
                     data=definition.text.encode())

@@ -218,5 +218,5 @@ def test_unmatched_names_publishers_then_subscriptions() -> None:
     """Publishers by key, subscriptions by topic; empty when all have matched."""
     publishers = {'clock': _Endpoint('/clock', 1), 'gear': _Endpoint('gear', 0)}
     subscriptions = [_Endpoint('/ns/torque_cap', 0), _Endpoint('/ns/wheel_loads', 2)]
-    assert unmatched(publishers, subscriptions) == ['gear', '/ns/torque_cap']  # type: ignore[arg-type]
-    assert unmatched({'clock': _Endpoint('/clock', 1)}, []) == []  # type: ignore[dict-item]
+    assert unmatched(publishers, subscriptions) == ['gear', '/ns/torque_cap']
+    assert unmatched({'clock': _Endpoint('/clock', 1)}, []) == []

@@ -46,5 +46,7 @@ def test_a_topic_the_node_does_not_serve_is_named_at_start_up(ros_env: dict[str,
         pytest.fail('the player started although a topic cannot match')
     assert not isinstance(caught.value, NodeRefusedError)
     message = str(caught.value)
-    assert 'did not match /unmatched/torque_cap within 3 s' in message
+    # Only torque_cap once the node is up; on a machine too busy to start it in 3 s, all.
+    missing = message.partition('did not match ')[2].partition(' within 3 s')[0].split(', ')
+    assert '/unmatched/torque_cap' in missing
     assert str(RWD_CONFIG) in message

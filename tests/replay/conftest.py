@@ -52,8 +52,10 @@ def repo_root() -> Path:
 @pytest.fixture
 def input_bag(tmp_path: Path) -> Callable[..., Path]:
     """Build an input bag in tmp_path: ``input_bag(name, seconds=.., namespace=..)``."""
-    def build(name: str = 'inputs.mcap', **options: float | str) -> Path:
-        return write_input_bag(tmp_path / name, **options)  # type: ignore[arg-type]
+    def build(name: str = 'inputs.mcap', *, seconds: float = 2.0, namespace: str = '',
+              torque_nm: float = 100.0, gear: int = 1, speed_radps: float = 10.0) -> Path:
+        return write_input_bag(tmp_path / name, seconds=seconds, namespace=namespace,
+                               torque_nm=torque_nm, gear=gear, speed_radps=speed_radps)
     return build
 
 

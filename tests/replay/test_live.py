@@ -38,7 +38,7 @@ FIELDS = {output.topic: tuple(field.name for field in output.layout.fields)
 
 
 def _params_of(name: str) -> Path:
-    return REPO / read_expectation(REPO / 'bags' / f'{name}.expected.json')['params']
+    return REPO / str(read_expectation(REPO / 'bags' / f'{name}.expected.json')['params'])
 
 
 def _offline(bag: Path, params: Path, out: Path) -> ReplaySummary:

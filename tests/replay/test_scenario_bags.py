@@ -68,8 +68,10 @@ def test_output_decodes_with_mcap_and_rosbags(repo_root: Path, tmp_path: Path, n
     with out.open('rb') as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         header = reader.get_header()
-        stats = reader.get_summary().statistics  # type: ignore[union-attr]
-        topics = {channel.topic for channel in reader.get_summary().channels.values()}  # type: ignore[union-attr]
+        bag_summary = reader.get_summary()
+        assert bag_summary is not None
+        stats = bag_summary.statistics
+        topics = {channel.topic for channel in bag_summary.channels.values()}
         decoded = sum(1 for _ in reader.iter_decoded_messages())
     assert header.profile == 'ros2'
     assert stats is not None and stats.message_count == decoded

@@ -22,6 +22,7 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.utilities import try_shutdown
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import (
     EngineTorque,
@@ -110,13 +111,12 @@ class Probe:
 
     def outputs_for(self, stamp_ns: int) -> tuple[WheelLoads, TractionState, TorqueCap] | None:
         """The three outputs stamped ``stamp_ns``, once all have arrived."""
-        found = []
-        for received in (self.wheel_loads, self.traction_state, self.torque_cap):
-            matching = [msg for msg in list(received) if _ns(msg.header.stamp) == stamp_ns]
-            if not matching:
-                return None
-            found.append(matching[-1])
-        return found[0], found[1], found[2]
+        loads = [msg for msg in list(self.wheel_loads) if _ns(msg.header.stamp) == stamp_ns]
+        states = [msg for msg in list(self.traction_state) if _ns(msg.header.stamp) == stamp_ns]
+        caps = [msg for msg in list(self.torque_cap) if _ns(msg.header.stamp) == stamp_ns]
+        if not (loads and states and caps):
+            return None
+        return loads[-1], states[-1], caps[-1]
 
     def wait_outputs(self, stamp_ns: int, timeout_s: float = 5.0
                      ) -> tuple[WheelLoads, TractionState, TorqueCap]:
@@ -174,7 +174,7 @@ class Ros:
         for node in self._nodes:
             node.destroy_node()
         if self.context is not None:
-            rclpy.try_shutdown(context=self.context)
+            try_shutdown(context=self.context)
 
 
 def assert_close(actual: float, expected: float, tolerance: float = 1e-6) -> None:

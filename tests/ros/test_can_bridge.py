@@ -224,12 +224,12 @@ def test_bridge_over_a_virtual_bus_feeds_the_estimator_process(
     native = {name: [message for message in drive if message.input == name]
               for name in ('engine_torque', 'gear', 'wheel_speeds')}
     assert [msg.gear for msg in listener.gear] == [message.value for message in native['gear']]
-    for msg, message in zip(listener.torque, native['engine_torque'], strict=True):
+    for torque, message in zip(listener.torque, native['engine_torque'], strict=True):
         assert isinstance(message.value, float)
-        assert abs(msg.torque_nm - message.value) <= car.torque_resolution_nm / 2 * (1 + 1e-9)
-    for msg, message in zip(listener.speeds, native['wheel_speeds'], strict=True):
+        assert abs(torque.torque_nm - message.value) <= car.torque_resolution_nm / 2 * (1 + 1e-9)
+    for speeds, message in zip(listener.speeds, native['wheel_speeds'], strict=True):
         assert isinstance(message.value, tuple)
-        got = (msg.front_left, msg.front_right, msg.rear_left, msg.rear_right)
+        got = (speeds.front_left, speeds.front_right, speeds.rear_left, speeds.rear_right)
         for speed, want in zip(got, message.value, strict=True):
             assert abs(speed - want) <= car.speed_resolution_radps / 2 * (1 + 1e-9)
 

@@ -7,7 +7,14 @@ import math
 import pytest
 from builtin_interfaces.msg import Time
 from std_msgs.msg import Header
-from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
+from tract_estimator_msgs.msg import (
+    EngineTorque,
+    GearState,
+    TorqueCap,
+    TractionState,
+    WheelLoads,
+    WheelSpeeds,
+)
 
 from tract_estimator.config.params_file import load_params
 from tract_estimator.messages.layouts import time_ns
@@ -69,12 +76,14 @@ def test_outputs_carry_the_record_and_infinite_neutral_cap() -> None:
     by_topic = {topic.topic: message for topic, message in messages}
     for message in by_topic.values():
         assert (time_ns(message.header.stamp), message.header.frame_id) == (10, 'odom')
-    assert by_topic['wheel_loads'].rear_right == output.estimate.loads.rear_right_n
-    state = by_topic['traction_state']
+    loads, state, cap = (by_topic['wheel_loads'], by_topic['traction_state'],
+                         by_topic['torque_cap'])
+    assert isinstance(loads, WheelLoads) and isinstance(state, TractionState)
+    assert isinstance(cap, TorqueCap)
+    assert loads.rear_right == output.estimate.loads.rear_right_n
     assert state.status == Status.OK
     assert state.drive_force_n == 0.0
     assert list(state.slip_ratio) == list(output.estimate.slip_ratio)
-    cap = by_topic['torque_cap']
     assert math.isinf(cap.max_torque_nm)
     assert not cap.active
 

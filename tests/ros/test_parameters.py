@@ -8,6 +8,7 @@ import pytest
 from rcl_interfaces.msg import ParameterType
 from rclpy.parameter import Parameter
 
+from tract_estimator.config.estimator_settings import ESTIMATOR_PARAMETERS
 from tract_estimator.config.parameter_schema import (
     PHYSICS_PARAMETERS,
     ParameterKind,
@@ -16,7 +17,6 @@ from tract_estimator.config.parameter_schema import (
 from tract_estimator.core.friction import FrictionSettings
 from tract_estimator.ros.node import TractEstimatorNode
 from tract_estimator.ros.parameters import (
-    ESTIMATOR_PARAMETERS,
     NODE_PARAMETERS,
     ConfigurationError,
     configuration_from_flat,
@@ -38,6 +38,7 @@ def test_node_declares_every_estimator_parameter() -> None:
     for spec in ESTIMATOR_PARAMETERS:
         if spec.name.startswith('estimator.friction.') and spec.kind is ParameterKind.DOUBLE:
             [bounds] = descriptor(spec).floating_point_range
+            assert isinstance(spec.default, float)
             assert bounds.from_value <= spec.default <= bounds.to_value
 
 

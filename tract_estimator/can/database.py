@@ -7,6 +7,7 @@ from pathlib import Path
 
 import cantools
 from cantools.database.can import Database
+from cantools.database.errors import UnsupportedDatabaseFormatError
 
 from tract_estimator.can.errors import CanMapError
 
@@ -39,7 +40,7 @@ def load_database(path: str | os.PathLike[str]) -> Database:
         database = cantools.database.load_file(file, strict=False)
     except OSError as err:
         raise CanMapError(f'{file}: cannot read the DBC: {err.strerror}') from err
-    except (cantools.database.UnsupportedDatabaseFormatError, ValueError, KeyError,
+    except (UnsupportedDatabaseFormatError, ValueError, KeyError,
             IndexError, TypeError, UnicodeDecodeError) as err:
         raise CanMapError(f'{file}: not a CAN database cantools can read: '
                           f'{one_line(err) or type(err).__name__}') from err

@@ -9,7 +9,6 @@ import signal
 import sys
 from pathlib import Path
 from types import FrameType
-from typing import Any
 
 from tract_estimator.can import (
     LOG_FORMATS,
@@ -27,7 +26,7 @@ from tract_estimator.config.params_file import load_params
 _PROG = 'tract import-can'
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``import-can`` subcommand."""
     formats = ', '.join(f'{suffix} ({name})' for suffix, name in LOG_FORMATS.items())
     parser = subparsers.add_parser(
@@ -65,7 +64,9 @@ def _error(message: str, code: ExitCode = ExitCode.BAD_INPUT) -> int:
 
 def _overwrites_an_input(arguments: argparse.Namespace) -> Path | None:
     out: Path = arguments.out
-    for source in (arguments.log, arguments.dbc, arguments.map, arguments.params):
+    sources: tuple[Path | None, ...] = (arguments.log, arguments.dbc, arguments.map,
+                                        arguments.params)
+    for source in sources:
         if source is not None and out.exists() and source.exists() and os.path.samefile(
                 source, out):
             return source

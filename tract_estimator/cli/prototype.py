@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
 from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
@@ -27,7 +26,7 @@ ALL = 'all'
 DEFAULT_OUT_DIR = Path('out/prototype')
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``prototype`` subcommand."""
     builtins = ', '.join(BUILTIN_CONTROLLERS)
     parser = subparsers.add_parser(

@@ -24,7 +24,7 @@ from tract_estimator.replay.summary import ReplaySummary
 from tract_estimator.replay.tables import ReplayLog
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``replay`` subcommand."""
     parser = subparsers.add_parser(
         'replay', help='run the estimator over a recorded bag (offline, or --live)',

@@ -6,7 +6,6 @@ import argparse
 import sys
 import tempfile
 from pathlib import Path
-from typing import Any
 
 from tract_estimator.bag.errors import BagError
 from tract_estimator.cli.exit_codes import ExitCode, exit_code
@@ -19,7 +18,7 @@ from tract_estimator.sim.record import record_scenario
 from tract_estimator.sim.scenarios import SCENARIOS, Scenario, scenario
 
 
-def register(subparsers: Any) -> None:
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """Add the ``sim`` subcommand."""
     parser = subparsers.add_parser(
         'sim', help='simulate scenarios into MCAP bags with ground truth',

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import Any
 
+from tract_estimator.messages.message_types import StampedMessage, TimeLike
 from tract_estimator.messages.topics import (
     ENGINE_TORQUE_TYPE,
     FRICTION_ESTIMATE_TYPE,
@@ -107,7 +107,7 @@ def layout_of(type_name: str) -> MessageLayout | None:
     return LAYOUTS.get(type_name)
 
 
-def message_values(layout: MessageLayout, message: Any) -> tuple[float | int | bool, ...]:
+def message_values(layout: MessageLayout, message: object) -> tuple[float | int | bool, ...]:
     """The flat field values of a decoded message of ``layout`` (any decoder's object).
 
     Fields are read by name, so rclpy messages and ``mcap_ros2``'s or rosbags' decoded objects
@@ -124,11 +124,11 @@ def message_values(layout: MessageLayout, message: Any) -> tuple[float | int | b
     return tuple(values)
 
 
-def time_ns(stamp: Any) -> int:
+def time_ns(stamp: TimeLike) -> int:
     """A ``builtin_interfaces/Time`` (any object with ``sec`` and ``nanosec``) in nanoseconds."""
     return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
-def header_stamp_ns(message: Any) -> int:
+def header_stamp_ns(message: StampedMessage) -> int:
     """The header stamp of a decoded message (any decoder's object) in nanoseconds."""
     return time_ns(message.header.stamp)

@@ -46,7 +46,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, Protocol, Self, TypeVar
+from typing import TYPE_CHECKING, Protocol, Self, TypeVar
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -65,6 +65,7 @@ from tract_estimator.player.process import STOP_TIMEOUT_S, NodeProcess
 from tract_estimator.ros.conversions import (
     INPUT_MESSAGE_TYPES,
     OUTPUT_MESSAGE_TYPES,
+    OutputMessage,
     record_from_messages,
     time_msg,
 )
@@ -136,8 +137,29 @@ class LiveSettings:
     ros_args: tuple[str, ...] = ()
 
 
-def unmatched(publishers: Mapping[str, Publisher],
-              subscriptions: Iterable[Subscription]) -> list[str]:
+class Announcing(Protocol):
+    """What :func:`unmatched` asks of a publisher (an rclpy ``Publisher``)."""
+
+    def get_subscription_count(self) -> int:
+        """How many subscriptions have matched it."""
+        ...
+
+
+class Listening(Protocol):
+    """What :func:`unmatched` asks of a subscription (an rclpy ``Subscription``)."""
+
+    @property
+    def topic_name(self) -> str:
+        """Its topic."""
+        ...
+
+    def get_publisher_count(self) -> int:
+        """How many publishers have matched it."""
+        ...
+
+
+def unmatched(publishers: Mapping[str, Announcing],
+              subscriptions: Iterable[Listening]) -> list[str]:
     """What has not matched yet, as this side sees it; empty once everything has.
 
     The publishers (by their key) without a subscription, then the subscriptions (by topic)
@@ -250,7 +272,7 @@ class Answer:
 
     stamp_ns: int
     data: Mapping[str, bytes]
-    messages: Mapping[str, Any]
+    messages: Mapping[str, OutputMessage]
 
     def record(self, *, engine_torque_nm: float, gear: int) -> OutputRecord:
         """The output record the messages describe (torque and gear are the sender's)."""
@@ -270,8 +292,8 @@ class _Sent:
 class RawPublisher(Protocol):
     """What the sender asks of a publisher (an rclpy ``Publisher``)."""
 
-    def publish(self, msg: Any) -> None:
-        """Send one message: an rclpy message, or CDR bytes."""
+    def publish(self, msg: Clock | bytes) -> None:
+        """Send one message: a ``/clock`` message, or an input's CDR bytes."""
         ...
 
 
@@ -374,7 +396,7 @@ class LockstepPlayer:
         self._executor: SingleThreadedExecutor | None = None
         self._publishers: dict[str, Publisher] = {}  # filled by start(); the sender's too
         self._subscriptions: list[Subscription] = []
-        self._received: dict[str, dict[int, tuple[bytes, Any]]] = {
+        self._received: dict[str, dict[int, tuple[bytes, OutputMessage]]] = {
             output.topic: {} for output in OUTPUTS}
         self._answered: dict[int, None] = {}
         self._diagnostics: list[bytes] = []

@@ -31,8 +31,8 @@ from tract_estimator.messages.cdr import (
     encode_wheel_quad,
 )
 from tract_estimator.player.lockstep import LiveSettings, LockstepPlayer
-from tract_estimator.prototype.controllers import EstimatorState, WheelQuad
-from tract_estimator.runtime import InputName
+from tract_estimator.prototype.controllers import EstimatorState
+from tract_estimator.runtime import InputName, WheelQuad
 from tract_estimator.sim.record import FRAME_ID
 
 if TYPE_CHECKING:

@@ -31,7 +31,6 @@ from tract_estimator.prototype.controllers import (
     ControlInput,
     EstimatorState,
     TorqueController,
-    WheelQuad,
 )
 from tract_estimator.prototype.errors import PrototypeError
 from tract_estimator.runtime import (
@@ -39,6 +38,7 @@ from tract_estimator.runtime import (
     EstimatorSettings,
     GearSample,
     TorqueSample,
+    WheelQuad,
     WheelSpeedSample,
 )
 from tract_estimator.sim.record import SIM_EPOCH_NS, GearReport

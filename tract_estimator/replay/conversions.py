@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import MESSAGE_ENCODING, SCHEMA_ENCODING, BagChannel
@@ -22,6 +21,7 @@ from tract_estimator.messages.layouts import (
     layout_of,
     message_values,
 )
+from tract_estimator.messages.message_types import StampedMessage
 from tract_estimator.messages.topics import INPUT_TOPICS
 from tract_estimator.runtime import (
     GearSample,
@@ -53,8 +53,13 @@ class InputMessage:
     sample: TorqueSample | GearSample | WheelSpeedSample
 
 
-def to_input(name: InputName, message: Any, log_time_ns: int, *, topic: str) -> InputMessage:
-    """Convert a decoded input message; BagError if it lacks a field of ``docs/interfaces.md``."""
+def to_input(name: InputName, message: StampedMessage, log_time_ns: int, *,
+             topic: str) -> InputMessage:
+    """Convert a decoded input message; BagError if it lacks a field of ``docs/interfaces.md``.
+
+    ``message`` is any decoder's object: a foreign schema may still lack a field, which is
+    checked here rather than trusted.
+    """
     try:
         stamp = header_stamp_ns(message) or log_time_ns
         frame_id = str(message.header.frame_id)

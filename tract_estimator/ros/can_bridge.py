@@ -46,7 +46,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from rclpy.utilities import remove_ros_args
+from rclpy.utilities import ok, remove_ros_args, try_shutdown
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
@@ -61,6 +61,7 @@ from tract_estimator.can import (
 from tract_estimator.can.database import one_line
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.ros.can_bridge_diagnostics import BridgeDiagnostics, BridgeSnapshot
+from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
 
 if TYPE_CHECKING:
@@ -227,7 +228,7 @@ def _time(stamp_ns: int) -> Time:
     return Time(sec=stamp_ns // _NS_PER_S, nanosec=stamp_ns % _NS_PER_S)
 
 
-class CanBridgeNode(Node):
+class CanBridgeNode(TypedNode):
     """Publishes engine torque, gear and wheel speeds decoded from a CAN bus.
 
     Construction raises :class:`BridgeConfigurationError` (after destroying the node) when
@@ -420,10 +421,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         node = CanBridgeNode()
     except BridgeConfigurationError as err:
         rclpy.logging.get_logger(NODE_NAME).error(str(err))
-        rclpy.try_shutdown()
+        try_shutdown()
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):  # stopped while starting up
-        rclpy.try_shutdown()
+        try_shutdown()
         return 0
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -434,13 +435,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RCLError:
         # rclpy's signal handler shuts the context down; an executor caught between two
         # waits then fails to build its wait set: the shutdown asked for.
-        if rclpy.ok():
+        if ok():
             raise
     finally:
         node.stop_reading()
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0
 
 

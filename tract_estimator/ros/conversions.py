@@ -41,20 +41,27 @@ from tract_estimator.runtime import (
     WheelSpeedSample,
 )
 
-INPUT_MESSAGE_TYPES: dict[InputName, type[Any]] = {
+InputMessage = EngineTorque | GearState | WheelSpeeds
+"""An input message of the node."""
+
+OutputMessage = WheelLoads | TractionState | TorqueCap | FrictionEstimate
+"""An output message of the node."""
+
+INPUT_MESSAGE_TYPES: dict[InputName, type[InputMessage]] = {
     InputName.ENGINE_TORQUE: EngineTorque,
     InputName.GEAR: GearState,
     InputName.WHEEL_SPEEDS: WheelSpeeds,
 }
 """The rclpy class of each input, by its (relative) topic name."""
 
-OUTPUT_MESSAGE_TYPES: dict[str, type[Any]] = {
+OUTPUT_MESSAGE_TYPES: dict[str, type[OutputMessage]] = {
     TORQUE_CAP_TYPE: TorqueCap,
     TRACTION_STATE_TYPE: TractionState,
     WHEEL_LOADS_TYPE: WheelLoads,
     FRICTION_ESTIMATE_TYPE: FrictionEstimate,
 }
 """The rclpy class of each output message type."""
+
 
 def time_msg(nanoseconds: int) -> Time:
     """Integer nanoseconds as a ``builtin_interfaces/Time``."""
@@ -87,9 +94,9 @@ def wheel_speed_sample(msg: WheelSpeeds, receipt_ns: int) -> WheelSpeedSample:
                             float(msg.rear_left), float(msg.rear_right)))
 
 
-def output_message(output: OutputTopic, record: OutputRecord, header: Header) -> Any:
+def output_message(output: OutputTopic, record: OutputRecord, header: Header) -> OutputMessage:
     """The rclpy message of one output topic for ``record``, with ``header``."""
-    fields: dict[str, Any] = {}
+    fields: dict[str, Any] = {}  # the field table's values: floats, bools, ints, lists
     for field in output.fields:
         value = getattr(record, field.attribute)
         if field.index is not None:
@@ -100,7 +107,8 @@ def output_message(output: OutputTopic, record: OutputRecord, header: Header) ->
     return OUTPUT_MESSAGE_TYPES[output.type_name](header=header, **fields)
 
 
-def output_messages(record: OutputRecord, frame_id: str) -> list[tuple[OutputTopic, Any]]:
+def output_messages(record: OutputRecord,
+                    frame_id: str) -> list[tuple[OutputTopic, OutputMessage]]:
     """Every output message of ``record``, in publishing order, stamped with its stamp.
 
     The cap is ``inf`` in neutral (no torque reaches the wheels) and the fallback while STALE.
@@ -109,7 +117,7 @@ def output_messages(record: OutputRecord, frame_id: str) -> list[tuple[OutputTop
     return [(output, output_message(output, record, header)) for output in OUTPUTS]
 
 
-def record_from_messages(messages: Mapping[str, Any], *, engine_torque_nm: float,
+def record_from_messages(messages: Mapping[str, OutputMessage], *, engine_torque_nm: float,
                          gear: int) -> OutputRecord:
     """The record a node's output messages of one stamp describe, by relative topic name.
 

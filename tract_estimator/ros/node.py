@@ -29,9 +29,8 @@ from rclpy.executors import (
     MultiThreadedExecutor,
     SingleThreadedExecutor,
 )
-from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from rclpy.utilities import remove_ros_args
+from rclpy.utilities import ok, remove_ros_args, try_shutdown
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
@@ -44,6 +43,7 @@ from tract_estimator.ros.conversions import (
     wheel_speed_sample,
 )
 from tract_estimator.ros.diagnostics import TractionDiagnostics
+from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.ros.parameters import (
     NODE_PARAMETERS,
     ConfigurationError,
@@ -70,7 +70,7 @@ ERROR_LOG_THROTTLE_S = 5.0
 _PARAMETER_NAMES = frozenset(spec.name for spec in NODE_PARAMETERS)
 
 
-class TractEstimatorNode(Node):
+class TractEstimatorNode(TypedNode):
     """Per-wheel loads, traction margin and torque cap from engine torque, gear and wheel speeds.
 
     Construction raises :class:`ConfigurationError` (after destroying the node) when the
@@ -277,10 +277,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         node = TractEstimatorNode()
     except ConfigurationError as err:
         rclpy.logging.get_logger(NODE_NAME).error(str(err))
-        rclpy.try_shutdown()
+        try_shutdown()
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):  # stopped while starting up
-        rclpy.try_shutdown()
+        try_shutdown()
         return 0
     executor = _make_executor(options.executor)
     executor.add_node(node)
@@ -291,12 +291,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RCLError:
         # rclpy's SIGINT handler shuts the context down; an executor caught between two waits
         # then fails to build its wait set. That is the shutdown asked for, not an error.
-        if rclpy.ok():
+        if ok():
             raise
     finally:
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
+        try_shutdown()
     return 0
 
 

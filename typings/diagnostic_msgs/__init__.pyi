@@ -1,0 +1,1 @@
+"""Types of the installed diagnostic_msgs."""

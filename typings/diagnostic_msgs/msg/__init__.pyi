@@ -1,0 +1,79 @@
+"""Types of the installed diagnostic_msgs.msg, written by tools/message_stubs.py."""
+
+from collections.abc import Sequence
+from typing import Final
+
+from std_msgs.msg import Header
+
+class DiagnosticArray:
+    def __init__(
+        self,
+        *,
+        header: Header = ...,
+        status: Sequence[DiagnosticStatus] = ...,
+    ) -> None: ...
+    @classmethod
+    def get_fields_and_field_types(cls) -> dict[str, str]: ...
+    @property
+    def header(self) -> Header: ...
+    @header.setter
+    def header(self, value: Header) -> None: ...
+    @property
+    def status(self) -> list[DiagnosticStatus]: ...
+    @status.setter
+    def status(self, value: Sequence[DiagnosticStatus]) -> None: ...
+
+class DiagnosticStatus:
+    ERROR: Final = b'\x02'
+    OK: Final = b'\x00'
+    STALE: Final = b'\x03'
+    WARN: Final = b'\x01'
+    def __init__(
+        self,
+        *,
+        level: bytes = ...,
+        name: str = ...,
+        message: str = ...,
+        hardware_id: str = ...,
+        values: Sequence[KeyValue] = ...,
+    ) -> None: ...
+    @classmethod
+    def get_fields_and_field_types(cls) -> dict[str, str]: ...
+    @property
+    def level(self) -> bytes: ...
+    @level.setter
+    def level(self, value: bytes) -> None: ...
+    @property
+    def name(self) -> str: ...
+    @name.setter
+    def name(self, value: str) -> None: ...
+    @property
+    def message(self) -> str: ...
+    @message.setter
+    def message(self, value: str) -> None: ...
+    @property
+    def hardware_id(self) -> str: ...
+    @hardware_id.setter
+    def hardware_id(self, value: str) -> None: ...
+    @property
+    def values(self) -> list[KeyValue]: ...
+    @values.setter
+    def values(self, value: Sequence[KeyValue]) -> None: ...
+
+class KeyValue:
+    def __init__(
+        self,
+        *,
+        key: str = ...,
+        value: str = ...,
+    ) -> None: ...
+    @classmethod
+    def get_fields_and_field_types(cls) -> dict[str, str]: ...
+    @property
+    def key(self) -> str: ...
+    @key.setter
+    def key(self, value: str) -> None: ...
+    @property
+    def value(self) -> str: ...
+    @value.setter
+    def value(self, value: str) -> None: ...

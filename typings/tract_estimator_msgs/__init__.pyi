@@ -1,0 +1,1 @@
+"""Types of the installed tract_estimator_msgs."""
