@@ -80,7 +80,7 @@ def test_missing_and_unknown_keys_are_listed(tmp_path: Path) -> None:
         ('gear_ratios: [3.8, 2.2, 1.5, 1.0, 0.8]', 'gear_ratios: [3.8, 2.2, 1.5, 1.0]',
          'drivetrain.gear_efficiencies has 5 entries: must have one per gear'),
         ('friction_coefficient: 0.8', 'friction_coefficient: 2.5',
-         'road.friction_coefficient = 2.5: must be in (0, 2]'),
+         'road.friction_coefficient = 2.5: must be in [0.05, 2]'),
     ],
 )
 def test_type_and_range_problems(tmp_path: Path, old: str, new: str, message: str) -> None:
@@ -103,7 +103,7 @@ def test_optional_parameters_take_defaults() -> None:
 @pytest.mark.parametrize(
     ('text', 'message'),
     [
-        ('vehicle: [1, 2\n', 'not valid YAML'),
+        ('/**:\n  ros__parameters: {vehicle: [1.0, 2.0\n', 'not valid YAML at line 3'),
         ('- just a list\n', 'expected a mapping'),
         ('other_node:\n  ros__parameters:\n    a: 1.0\n', "no ros__parameters block for node "
          "'tract_estimator'"),

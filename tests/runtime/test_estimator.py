@@ -132,8 +132,8 @@ def test_reconfigure_applies_new_friction() -> None:
 def test_settings_problems_name_each_setting() -> None:
     """Invalid settings are reported with dotted names."""
     problems = EstimatorSettings(gear_timeout_s=0.0, fallback_torque_cap_nm=math.nan).problems()
-    assert problems == ['estimator.gear_timeout_s = 0.0: must be a finite number > 0',
-                        'estimator.fallback_torque_cap_nm = nan: must be a finite number']
+    assert problems == ['estimator.gear_timeout_s = 0.0: must be in [0.001, 3600] s',
+                        'estimator.fallback_torque_cap_nm = nan: must be in [-100000, 100000] N m']
 
 
 def test_reconfigure_drops_a_gear_that_no_longer_exists() -> None:

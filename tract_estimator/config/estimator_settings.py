@@ -1,9 +1,11 @@
 """The ``estimator.*`` parameters: one table for the node's declarations and for offline tools.
 
 Each field of :class:`tract_estimator.runtime.EstimatorSettings` is a DOUBLE parameter
-``estimator.<field>`` with the dataclass default, and each field of its
+``estimator.<field>`` with the dataclass default and its range from
+:data:`tract_estimator.core.ranges.ESTIMATOR_RANGES`, and each field of its
 :class:`~tract_estimator.core.friction.FrictionSettings` one ``estimator.friction.<field>``
-(``estimator.friction.mode`` a STRING, ``online`` or ``fixed``). The node declares them from
+(``estimator.friction.mode`` a STRING, ``online`` or ``fixed``; the ranges of the others
+from :data:`~tract_estimator.core.friction.SETTING_RANGES`). The node declares them from
 :data:`ESTIMATOR_PARAMETERS`; ``tract replay`` reads them from the same parameter file with
 :func:`load_settings`, so an offline replay and the live node run with the same settings.
 """
@@ -11,15 +13,21 @@ Each field of :class:`tract_estimator.runtime.EstimatorSettings` is a DOUBLE par
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import fields
+from dataclasses import fields, replace
 from pathlib import Path
 from typing import Any
 
 from tract_estimator.config.errors import ParameterFileError
-from tract_estimator.config.parameter_schema import ParameterKind, ParameterSpec
+from tract_estimator.config.parameter_schema import (
+    ParameterKind,
+    ParameterSpec,
+    unknown_problem,
+    value_problem,
+)
 from tract_estimator.config.params_file import DEFAULT_NODE_NAME, read_parameter_file
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.friction import SETTING_RANGES, FrictionMode, FrictionSettings
+from tract_estimator.core.ranges import ESTIMATOR_RANGES, Range
 from tract_estimator.runtime import EstimatorSettings
 
 ESTIMATOR_GROUP = 'estimator'
@@ -38,6 +46,8 @@ _DESCRIPTIONS = {
     'max_abs_wheel_speed_radps': 'Largest plausible wheel speed magnitude; larger is rejected '
                                  '[rad/s]',
     'slip_speed_floor_mps': 'Lowest vehicle speed used as the slip-ratio denominator [m/s]',
+    'max_future_s': 'Tolerance for stamps ahead of the newest wheel speeds, and for wheel-speed '
+                    'stamps stepping back before it counts as a clock jump [s]',
 }
 
 _FRICTION_DESCRIPTIONS = {
@@ -71,12 +81,18 @@ _FRICTION_DESCRIPTIONS = {
     'peak_relative_std': '1-sigma of an identified peak, relative to it',
     'max_gap_s': 'Longest gap between wheel-speed samples the tire-force observer bridges [s]',
 }
-_FRICTION_RANGES = {name: (low, high) for name, low, high in SETTING_RANGES}
+_UNITS = {'_s': 's', '_m': 'm'}
+_FRICTION_RANGES = {
+    name: Range(low, high, next((unit for suffix, unit in _UNITS.items()
+                                 if name.endswith(suffix)), ''),
+                'a tuning of the online friction estimate (core/friction.py)')
+    for name, low, high in SETTING_RANGES}
 
 ESTIMATOR_PARAMETERS: tuple[ParameterSpec, ...] = (
     *(ParameterSpec(f'{ESTIMATOR_GROUP}.{item.name}', ParameterKind.DOUBLE,
                     float(getattr(_DEFAULT_SETTINGS, item.name)),
-                    _DESCRIPTIONS[item.name], required=False)
+                    _DESCRIPTIONS[item.name], required=False,
+                    range=ESTIMATOR_RANGES[item.name])
       for item in fields(EstimatorSettings) if item.name != 'friction'),
     ParameterSpec(f'{FRICTION_GROUP}.mode', ParameterKind.STRING, _DEFAULT_FRICTION.mode.value,
                   _FRICTION_DESCRIPTIONS['mode'], required=False,
@@ -101,9 +117,7 @@ def settings_from_flat(flat: Mapping[str, object], *,
     (ParameterFileError when ``source`` is given) listing every problem.
     """
     specs = {spec.name: spec for spec in ESTIMATOR_PARAMETERS}
-    names = ', '.join(spec.split('.', 1)[1] for spec in specs)
-    problems = [f'{name}: unknown parameter; {ESTIMATOR_GROUP} has: {names}'
-                for name in flat
+    problems = [unknown_problem(name, ESTIMATOR_PARAMETERS) for name in flat
                 if name.split('.', 1)[0] == ESTIMATOR_GROUP and name not in specs]
     values: dict[str, Any] = {}
     friction: dict[str, Any] = {}
@@ -111,18 +125,12 @@ def settings_from_flat(flat: Mapping[str, object], *,
         value = flat.get(name, spec.default)
         target, key = ((friction, name.rsplit('.', 1)[1]) if name.startswith(f'{FRICTION_GROUP}.')
                        else (values, name.split('.', 1)[1]))
-        if spec.kind is ParameterKind.STRING:
-            if isinstance(value, str) and value in spec.choices:
-                target[key] = FrictionMode(value)
-            else:
-                problems.append(f'{name} = {value!r}: must be one of {" | ".join(spec.choices)}')
-        elif isinstance(value, float):
-            target[key] = value
-        elif isinstance(value, int) and not isinstance(value, bool):
-            problems.append(f'{name} = {value!r}: must be a floating-point number '
-                            f'(write {value}.0: ROS parameters are typed)')
+        # The type here; the ranges are the settings' problems(), below.
+        problem = value_problem(replace(spec, range=None), value)
+        if problem:
+            problems.append(problem)
         else:
-            problems.append(f'{name} = {value!r}: must be a floating-point number')
+            target[key] = FrictionMode(str(value)) if spec.kind is ParameterKind.STRING else value
     settings = EstimatorSettings(**values, friction=FrictionSettings(**friction))
     problems.extend(settings.problems(ESTIMATOR_GROUP))
     if problems:

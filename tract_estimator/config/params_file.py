@@ -7,24 +7,27 @@ A file is the one ``--ros-args --params-file`` takes::
         vehicle:
           mass_kg: 1500.0
 
-The same file serves the node and every ``tract`` command.
+The same file serves the node and every ``tract`` command, and it is read the way rcl reads it
+for the node (:mod:`tract_estimator.config.rcl_yaml`): the same encodings, the same type for every
+scalar (``1.79169e3`` is a double, ``1500`` an integer), the same refusals.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import cast
-
-import yaml
 
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.parameter_schema import (
     PHYSICS_GROUPS,
     PHYSICS_PARAMETERS,
-    ParameterKind,
-    ParameterSpec,
+    missing_problems,
+    unknown_problem,
+    value_problem,
 )
+from tract_estimator.config.rcl_yaml import PARAMS_KEY, RclYamlError, parse
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.params import (
     AxleType,
@@ -57,7 +60,7 @@ def _sections(tree: Mapping[str, object],
     for key, value in tree.items():
         if not isinstance(value, Mapping):
             continue
-        if key == 'ros__parameters':
+        if key.startswith(PARAMS_KEY):  # as rcl compares it
             found.append((path or '/', value))
             continue
         segment = str(key).strip('/')
@@ -88,48 +91,31 @@ def read_parameter_file(path: str | Path, *, node_name: str = DEFAULT_NODE_NAME,
     """
     file_path = Path(path)
     try:
-        text = file_path.read_text(encoding='utf-8')
+        data = file_path.read_bytes()
     except OSError as err:
-        raise ParameterFileError([f'cannot read the file: {err.strerror}'],
+        raise ParameterFileError([f'cannot read the file: {err.strerror or err}'],
                                  source=str(file_path)) from err
+    return parameters_from_bytes(data, source=str(file_path), node_name=node_name,
+                                 namespace=namespace)
+
+
+def parameters_from_bytes(data: bytes, *, source: str, node_name: str = DEFAULT_NODE_NAME,
+                          namespace: str | None = None) -> dict[str, object]:
+    """:func:`read_parameter_file` for a file's bytes; ``source`` names it in errors."""
     try:
-        document = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ParameterFileError([f'not valid YAML: {err}'], source=str(file_path)) from err
-    if not isinstance(document, Mapping):
-        raise ParameterFileError(['expected a mapping of node names to ros__parameters'],
-                                 source=str(file_path))
+        document = parse(data)
+    except RclYamlError as err:
+        raise ParameterFileError([str(err)], source=source) from err
     selected = [block for section, block in _sections(document)
                 if _matches(section, node_name, namespace)]
     if not selected:
         raise ParameterFileError(
             [f'no ros__parameters block for node {node_name!r} (use /** or {node_name}:)'],
-            source=str(file_path))
+            source=source)
     flat: dict[str, object] = {}
     for block in selected:
         flat.update(_flatten(block))
     return flat
-
-
-def _check_value(spec: ParameterSpec, value: object) -> str | None:
-    """A problem line if ``value`` does not have the spec's ROS type, else None."""
-    if spec.kind is ParameterKind.DOUBLE:
-        if isinstance(value, float):
-            return None
-        if isinstance(value, int) and not isinstance(value, bool):
-            return (f'{spec.name} = {value!r}: must be a floating-point number '
-                    f'(write {value}.0: ROS parameters are typed)')
-        return f'{spec.name} = {value!r}: must be a floating-point number'
-    if spec.kind is ParameterKind.DOUBLE_ARRAY:
-        if isinstance(value, list | tuple) and value and all(
-                isinstance(item, float) for item in value):
-            return None
-        return f'{spec.name} = {value!r}: must be a non-empty list of floating-point numbers'
-    if not isinstance(value, str):
-        return f'{spec.name} = {value!r}: must be a string, one of {" | ".join(spec.choices)}'
-    if spec.choices and value not in spec.choices:
-        return f'{spec.name} = {value!r}: must be one of {" | ".join(spec.choices)}'
-    return None
 
 
 def params_from_flat(flat: Mapping[str, object], *, source: str | None = None,
@@ -141,27 +127,19 @@ def params_from_flat(flat: Mapping[str, object], *, source: str | None = None,
     every required parameter must be present; otherwise missing ones take their defaults.
     Raises ParameterError (ParameterFileError when ``source`` is given) listing every problem.
     """
-    problems: list[str] = []
     specs = {spec.name: spec for spec in PHYSICS_PARAMETERS}
-    for name in flat:
-        if name.split('.', 1)[0] in PHYSICS_GROUPS and name not in specs:
-            group = name.split('.', 1)[0]
-            known = ', '.join(s.name.split('.', 1)[1] for s in PHYSICS_PARAMETERS
-                              if s.name.startswith(f'{group}.'))
-            problems.append(f'{name}: unknown parameter; {group} has: {known}')
+    problems = [unknown_problem(name, PHYSICS_PARAMETERS) for name in flat
+                if name.split('.', 1)[0] in PHYSICS_GROUPS and name not in specs]
+    if require_all:
+        problems.extend(missing_problems(flat, PHYSICS_PARAMETERS))
     values: dict[str, object] = {}
     for name, spec in specs.items():
-        if name not in flat:
-            if require_all and spec.required:
-                problems.append(f'{name}: missing ({spec.description})')
-            values[name] = spec.default
-            continue
-        problem = _check_value(spec, flat[name])
+        value = flat.get(name, spec.default)
+        # Ranges are the core's to check, with the relations between parameters.
+        problem = value_problem(replace(spec, range=None), value)
         if problem:
             problems.append(problem)
-            values[name] = spec.default
-        else:
-            values[name] = flat[name]
+        values[name] = spec.default if problem else value
     try:
         params = _build(values)
     except ParameterError as err:

@@ -11,9 +11,21 @@ from dataclasses import dataclass, field, replace
 from enum import StrEnum
 
 from tract_estimator.core.errors import ParameterError
+from tract_estimator.core.ranges import (
+    DRIVETRAIN_RANGES,
+    MAX_FORWARD_GEARS,
+    ROAD_RANGES,
+    VEHICLE_RANGES,
+    check,
+)
 from tract_estimator.core.units import STANDARD_GRAVITY_MPS2
 
-MAX_FRICTION_COEFFICIENT = 2.0
+CG_SHARE_OF_WHEELBASE = (0.05, 0.95)
+"""Where the CG may lie between the axles, as a share of the wheelbase from the front axle:
+each axle carries at least 5 % of the weight at rest (a car 40-60 %, an unladen truck 30 % on
+the rear)."""
+
+MAX_FRICTION_COEFFICIENT = ROAD_RANGES['friction_coefficient'].high
 """Upper bound accepted for a peak tire-road friction coefficient (racing slicks reach ~1.8)."""
 
 
@@ -40,12 +52,6 @@ class Differential(StrEnum):
     OPEN = 'open'
     LOCKED = 'locked'
     LIMITED_SLIP = 'limited_slip'
-
-
-def check_positive(problems: list[str], name: str, value: float) -> None:
-    """Append a problem line unless ``value`` is a finite number > 0."""
-    if not (math.isfinite(value) and value > 0.0):
-        problems.append(f'{name} = {value!r}: must be a finite number > 0')
 
 
 def check_non_negative(problems: list[str], name: str, value: float) -> None:
@@ -101,22 +107,25 @@ class VehicleParams:
     pitch_damping_ratio: float = 0.5
 
     def problems(self, prefix: str = 'vehicle') -> list[str]:
-        """Every non-physical value, one line each with its dotted name and allowed range."""
+        """Every non-physical value, one line each with its dotted name and allowed range.
+
+        Each field must lie in its range of :data:`~tract_estimator.core.ranges.VEHICLE_RANGES`;
+        the CG must lie strictly inside the wheelbase and the two roll stiffnesses must not
+        both be zero.
+        """
         found: list[str] = []
-        for name in ('mass_kg', 'wheelbase_m', 'cg_height_m', 'track_front_m', 'track_rear_m',
-                     'tire_radius_m'):
-            check_positive(found, f'{prefix}.{name}', getattr(self, name))
+        for name in VEHICLE_RANGES:
+            check(found, VEHICLE_RANGES, prefix, name, getattr(self, name))
         wheelbase = self.wheelbase_m
-        if math.isfinite(wheelbase) and wheelbase > 0.0 and not (
-                0.0 < self.cg_to_front_axle_m < wheelbase):
-            found.append(f'{prefix}.cg_to_front_axle_m = {self.cg_to_front_axle_m!r}: must be '
-                         f'inside the wheelbase, in (0, {wheelbase:g})')
-        for name in ('roll_stiffness_front_nm_per_rad', 'roll_stiffness_rear_nm_per_rad',
-                     'wheel_inertia_kgm2', 'drag_area_m2'):
-            check_non_negative(found, f'{prefix}.{name}', getattr(self, name))
-        check_range(found, f'{prefix}.pitch_frequency_hz', self.pitch_frequency_hz, 0.0, 20.0)
-        check_range(found, f'{prefix}.pitch_damping_ratio', self.pitch_damping_ratio, 0.01,
-                    0.99)
+        if VEHICLE_RANGES['wheelbase_m'].contains(wheelbase):
+            # Each axle carries at least 5 % of the weight at rest: with none on the driven
+            # axle there is no traction to estimate (the limit is 0 and the margin -inf).
+            low, high = CG_SHARE_OF_WHEELBASE
+            if not low * wheelbase <= self.cg_to_front_axle_m <= high * wheelbase:
+                found.append(f'{prefix}.cg_to_front_axle_m = {self.cg_to_front_axle_m!r}: must '
+                             f'be inside the wheelbase, in [{low * wheelbase:g}, '
+                             f'{high * wheelbase:g}] ({low:g} to {high:g} of '
+                             f'{prefix}.wheelbase_m)')
         total_roll = self.roll_stiffness_front_nm_per_rad + self.roll_stiffness_rear_nm_per_rad
         if math.isfinite(total_roll) and total_roll <= 0.0:
             found.append(f'{prefix}.roll_stiffness_front_nm_per_rad + '
@@ -173,7 +182,13 @@ class DrivetrainParams:
     driveshaft_inertia_kgm2: float
 
     def problems(self, prefix: str = 'drivetrain') -> list[str]:
-        """Every non-physical value, one line each with its dotted name and allowed range."""
+        """Every non-physical value, one line each with its dotted name and allowed range.
+
+        Each number (each entry of the gear lists) must lie in its range of
+        :data:`~tract_estimator.core.ranges.DRIVETRAIN_RANGES`; there must be 1 to
+        :data:`~tract_estimator.core.ranges.MAX_FORWARD_GEARS` forward gears, with one
+        efficiency each.
+        """
         found: list[str] = []
         for name, enum_type in (('layout', Layout), ('front_axle', AxleType),
                                 ('rear_axle', AxleType), ('front_differential', Differential),
@@ -182,29 +197,24 @@ class DrivetrainParams:
             if not isinstance(value, enum_type):
                 allowed = ' | '.join(member.value for member in enum_type)
                 found.append(f'{prefix}.{name} = {value!r}: must be one of {allowed}')
-        if not (math.isfinite(self.torque_bias_ratio) and self.torque_bias_ratio >= 1.0):
-            found.append(f'{prefix}.torque_bias_ratio = {self.torque_bias_ratio!r}: '
-                         'must be a finite number >= 1')
-        check_range(found, f'{prefix}.front_torque_fraction', self.front_torque_fraction,
-                     0.0, 1.0)
         if not self.gear_ratios:
             found.append(f'{prefix}.gear_ratios = []: must list at least one forward gear')
+        elif len(self.gear_ratios) > MAX_FORWARD_GEARS:
+            found.append(f'{prefix}.gear_ratios has {len(self.gear_ratios)} entries: must list '
+                         f'at most {MAX_FORWARD_GEARS} forward gears')
         if len(self.gear_ratios) != len(self.gear_efficiencies):
             found.append(f'{prefix}.gear_efficiencies has {len(self.gear_efficiencies)} '
                          f'entries: must have one per gear, as {prefix}.gear_ratios has '
                          f'({len(self.gear_ratios)})')
-        for index, ratio in enumerate(self.gear_ratios):
-            check_positive(found, f'{prefix}.gear_ratios[{index}]', ratio)
-        for index, efficiency in enumerate(self.gear_efficiencies):
-            check_range(found, f'{prefix}.gear_efficiencies[{index}]', efficiency, 0.0, 1.0,
-                         low_open=True)
-        check_positive(found, f'{prefix}.reverse_ratio', self.reverse_ratio)
-        check_range(found, f'{prefix}.reverse_efficiency', self.reverse_efficiency, 0.0, 1.0,
-                     low_open=True)
-        check_positive(found, f'{prefix}.final_drive_ratio', self.final_drive_ratio)
-        check_non_negative(found, f'{prefix}.engine_inertia_kgm2', self.engine_inertia_kgm2)
-        check_non_negative(found, f'{prefix}.driveshaft_inertia_kgm2',
-                            self.driveshaft_inertia_kgm2)
+        for list_name in ('gear_ratios', 'gear_efficiencies'):
+            entry_range = DRIVETRAIN_RANGES[list_name]
+            for index, value in enumerate(getattr(self, list_name)):
+                problem = entry_range.problem(f'{prefix}.{list_name}[{index}]', value)
+                if problem:
+                    found.append(problem)
+        for name in DRIVETRAIN_RANGES:
+            if name not in ('gear_ratios', 'gear_efficiencies'):
+                check(found, DRIVETRAIN_RANGES, prefix, name, getattr(self, name))
         return found
 
     @property
@@ -239,14 +249,10 @@ class RoadParams:
     air_density_kgpm3: float = 1.225
 
     def problems(self, prefix: str = 'road') -> list[str]:
-        """Every non-physical value, one line each with its dotted name and allowed range."""
+        """Every value outside its range of :data:`~tract_estimator.core.ranges.ROAD_RANGES`."""
         found: list[str] = []
-        check_range(found, f'{prefix}.friction_coefficient', self.friction_coefficient, 0.0,
-                     MAX_FRICTION_COEFFICIENT, low_open=True)
-        check_range(found, f'{prefix}.grade_percent', self.grade_percent, -50.0, 50.0)
-        check_range(found, f'{prefix}.rolling_resistance_coefficient',
-                     self.rolling_resistance_coefficient, 0.0, 0.1)
-        check_range(found, f'{prefix}.air_density_kgpm3', self.air_density_kgpm3, 0.0, 2.0)
+        for name in ROAD_RANGES:
+            check(found, ROAD_RANGES, prefix, name, getattr(self, name))
         return found
 
     @property

@@ -3,18 +3,20 @@
 The physics parameters come from :data:`tract_estimator.config.parameter_schema.PHYSICS_PARAMETERS`
 (the same table the YAML loader uses) and ``estimator.*`` from
 :data:`tract_estimator.config.estimator_settings.ESTIMATOR_PARAMETERS` (the table ``tract replay``
-reads); the node adds ``diagnostics.*``.
+reads); the node adds ``diagnostics.*`` and ``use_example_vehicle``. Every number has its range
+from :mod:`tract_estimator.core.ranges` in its descriptor, so rclpy itself refuses a value
+outside it, with its reason; the problems found at start-up have the ``tract`` commands' words.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.parameter import Parameter
 
 from tract_estimator.config.estimator_settings import ESTIMATOR_PARAMETERS, settings_from_flat
 from tract_estimator.config.parameter_schema import (
@@ -22,34 +24,48 @@ from tract_estimator.config.parameter_schema import (
     PHYSICS_PARAMETERS,
     ParameterKind,
     ParameterSpec,
+    missing_problems,
+    unknown_problem,
+    value_problem,
 )
 from tract_estimator.config.params_file import params_from_flat
 from tract_estimator.core.errors import ParameterError
+from tract_estimator.core.ranges import Range
 from tract_estimator.runtime import EstimatorSettings
 
 if TYPE_CHECKING:
     from rclpy.node import Node
-    from rclpy.parameter import Parameter
 
     from tract_estimator.core.params import TractionParams
 
 DIAGNOSTICS_PERIOD = ParameterSpec(
     'diagnostics.period_s', ParameterKind.DOUBLE, 1.0,
     'Period of the /diagnostics report [s] (node clock: sim time when use_sim_time)',
-    required=False, range=(0.01, 3600.0))
+    required=False, range=Range(0.01, 3600.0, 's', '100 reports a second to one an hour'))
 DIAGNOSTICS_HARDWARE_ID = ParameterSpec(
     'diagnostics.hardware_id', ParameterKind.STRING, '',
     "hardware_id of the diagnostic status; '' uses the node's fully-qualified name",
     required=False)
+USE_EXAMPLE_VEHICLE = ParameterSpec(
+    'use_example_vehicle', ParameterKind.BOOL, False,
+    'Run with the built-in example car of interfaces.md (1500 kg, rwd) for every vehicle, '
+    'drivetrain and road key not given; without it a missing key stops the node at start-up',
+    required=False, read_only=True)
 
 NODE_PARAMETERS: tuple[ParameterSpec, ...] = (
-    *PHYSICS_PARAMETERS, *ESTIMATOR_PARAMETERS, DIAGNOSTICS_PERIOD, DIAGNOSTICS_HARDWARE_ID)
+    *PHYSICS_PARAMETERS, *ESTIMATOR_PARAMETERS, DIAGNOSTICS_PERIOD, DIAGNOSTICS_HARDWARE_ID,
+    USE_EXAMPLE_VEHICLE)
 """Every parameter the node declares, in the order ``--help`` lists them."""
+
+EXAMPLE_VEHICLE_HINT = (f'start with -p {USE_EXAMPLE_VEHICLE.name}:=true to run the built-in '
+                        'example car for the missing keys')
+"""What the node adds to its start-up error when vehicle or drivetrain keys are missing."""
 
 NODE_GROUPS = (*PHYSICS_GROUPS, 'estimator', 'diagnostics')
 """Top-level groups whose every key must be a declared parameter."""
 
 _TYPES = {
+    ParameterKind.BOOL: ParameterType.PARAMETER_BOOL,
     ParameterKind.DOUBLE: ParameterType.PARAMETER_DOUBLE,
     ParameterKind.DOUBLE_ARRAY: ParameterType.PARAMETER_DOUBLE_ARRAY,
     ParameterKind.STRING: ParameterType.PARAMETER_STRING,
@@ -77,20 +93,34 @@ class ConfigurationError(ParameterError):
     """Parameters the node cannot run with; ``problems`` names each one."""
 
 
-def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
-    """The ParameterDescriptor of one parameter: description, type, range or choices."""
-    result = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind],
-                                 description=spec.description)
+def constraint(spec: ParameterSpec) -> str:
+    """What a parameter's value must be, with the reason: range or choices ('' if free)."""
     if spec.range is not None:
-        low, high = spec.range
-        result.floating_point_range = [FloatingPointRange(from_value=low, to_value=high,
-                                                          step=0.0)]
+        each = 'each entry ' if spec.kind is ParameterKind.DOUBLE_ARRAY else ''
+        return f'{each}{spec.range.constraint}'
     if spec.choices:
-        result.additional_constraints = f'one of: {", ".join(spec.choices)}'
+        return f'one of: {", ".join(spec.choices)}'
+    return 'read only: set at start-up' if spec.read_only else ''
+
+
+def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
+    """The ParameterDescriptor of one parameter: description, type, range or choices.
+
+    The ``floating_point_range`` of a DOUBLE is what rclpy checks before any callback, so an
+    out-of-range update is refused by rclpy with its own reason; the range of each entry of a
+    DOUBLE_ARRAY (which rclpy cannot check) is the node's validation's to refuse.
+    """
+    result = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind],
+                                 description=spec.description,
+                                 additional_constraints=constraint(spec),
+                                 read_only=spec.read_only)
+    if spec.range is not None and spec.kind is ParameterKind.DOUBLE:
+        result.floating_point_range = [FloatingPointRange(
+            from_value=spec.range.low, to_value=spec.range.high, step=0.0)]
     return result
 
 
-def _default_value(spec: ParameterSpec) -> float | str | list[float]:
+def _default_value(spec: ParameterSpec) -> bool | float | str | list[float]:
     if isinstance(spec.default, tuple):
         return [float(item) for item in spec.default]
     return spec.default
@@ -108,39 +138,50 @@ def plain_value(value: object) -> object:
 def declare_node_parameters(node: Node) -> list[str]:
     """Declare every parameter of :data:`NODE_PARAMETERS` on ``node``; return the problems.
 
-    A parameter whose override (from ``--params-file`` or ``-p``) has the wrong type or lies
-    outside its range is declared with its default instead, and reported. An override in one
-    of the node's groups that names no parameter is reported too, since rcl ignores it silently.
+    A parameter whose override (from ``--params-file`` or ``-p``) has the wrong type, lies
+    outside its range or has no value at all (``gear_ratios: []``) is declared with its default
+    instead, and reported. So is an override in one of the node's groups that names no
+    parameter, since rcl ignores it silently; and, unless ``use_example_vehicle`` is true,
+    every required vehicle and drivetrain parameter the overrides do not set. The problems have
+    the ``tract`` commands' words.
     """
-    # rclpy keeps the overrides only in this attribute; without it a typo in the file (say
-    # vehicle.mass) would silently leave the default in force.
-    overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
+    overrides = given_parameters(node)
     problems: list[str] = []
     for spec in NODE_PARAMETERS:
         try:
             node.declare_parameter(spec.name, _default_value(spec), descriptor(spec))
-        except (InvalidParameterTypeException, InvalidParameterValueException) as err:
+            declared = node.get_parameter_or(spec.name)
+        except (InvalidParameterTypeException, InvalidParameterValueException, ValueError) as err:
             given = overrides[spec.name].value if spec.name in overrides else None
             problems.append(_override_problem(spec, given, err))
             node.declare_parameter(spec.name, _default_value(spec), descriptor(spec),
                                    ignore_override=True)
+            continue
+        if declared.type_ is Parameter.Type.NOT_SET:
+            # rcl gives an empty sequence no type and no value: the parameter stays unset.
+            problems.append(_override_problem(spec, [], None))
+            node.undeclare_parameter(spec.name)
+            node.declare_parameter(spec.name, _default_value(spec), descriptor(spec),
+                                   ignore_override=True)
     known = {spec.name for spec in NODE_PARAMETERS}
-    for name in sorted(overrides):
-        if name.split('.', 1)[0] in NODE_GROUPS and name not in known:
-            problems.append(f'{name}: unknown parameter')
+    problems.extend(unknown_problem(name, NODE_PARAMETERS) for name in sorted(overrides)
+                    if name.split('.', 1)[0] in NODE_GROUPS and name not in known)
+    if node.get_parameter(USE_EXAMPLE_VEHICLE.name).value is not True:
+        problems.extend(missing_problems(overrides, PHYSICS_PARAMETERS))
     return problems
 
 
-def _override_problem(spec: ParameterSpec, given: object, err: Exception) -> str:
+def given_parameters(node: Node) -> Mapping[str, Parameter]:
+    """The overrides ``node`` was started with (``--params-file``, ``-p``), by name."""
+    # rclpy keeps the overrides only in this attribute; without it a typo in the file (say
+    # vehicle.mass) would silently leave the default in force.
+    overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
+    return overrides
+
+
+def _override_problem(spec: ParameterSpec, given: object, err: Exception | None) -> str:
     value = plain_value(given)
-    if isinstance(err, InvalidParameterTypeException):
-        hint = ' (write it with a decimal point: ROS parameters are typed)' if (
-            spec.kind is ParameterKind.DOUBLE and isinstance(value, int)) else ''
-        return f'{spec.name} = {value!r}: must be of type {spec.kind}{hint}'
-    if spec.range is not None:
-        low, high = spec.range
-        return f'{spec.name} = {value!r}: must lie in [{low:g}, {high:g}]'
-    return f'{spec.name} = {value!r}: {err}'
+    return value_problem(spec, value) or f'{spec.name} = {value!r}: {err}'
 
 
 def configuration_from_flat(flat: Mapping[str, object]) -> NodeConfiguration:
@@ -158,8 +199,9 @@ def configuration_from_flat(flat: Mapping[str, object]) -> NodeConfiguration:
     except ParameterError as err:
         problems.extend(err.problems)
     period = flat.get(DIAGNOSTICS_PERIOD.name, DIAGNOSTICS_PERIOD.default)
-    if not (isinstance(period, float) and math.isfinite(period) and period > 0.0):
-        problems.append(f'{DIAGNOSTICS_PERIOD.name} = {period!r}: must be a number > 0')
+    period_problem = value_problem(DIAGNOSTICS_PERIOD, period)
+    if period_problem:
+        problems.append(period_problem)
     hardware_id = flat.get(DIAGNOSTICS_HARDWARE_ID.name, '')
     if problems or params is None or settings is None or not isinstance(period, float):
         raise ConfigurationError(problems)
@@ -174,9 +216,12 @@ def current_parameters(node: Node) -> dict[str, object]:
 
 
 def usage_lines() -> list[str]:
-    """One line per parameter, ``name (type, default): description``, for ``--help``."""
+    """Lines per parameter, ``name (type, default): description`` and its constraint."""
     lines = []
     for spec in NODE_PARAMETERS:
         default = (list(spec.default) if isinstance(spec.default, tuple) else spec.default)
-        lines.append(f'  {spec.name} ({spec.kind}, default {default!r}): {spec.description}')
+        given = f'required; example car {default!r}' if spec.required else f'default {default!r}'
+        lines.append(f'  {spec.name} ({spec.kind}, {given}): {spec.description}')
+        if constraint(spec):
+            lines.append(f'      {constraint(spec)}')
     return lines

@@ -4,7 +4,11 @@ Timing: every sample carries ``stamp_ns``, the header stamp of its message (the 
 substitutes the receipt time when a publisher leaves the stamp at zero). An input is stale when
 its last accepted sample is older than its timeout *at the stamp of the wheel-speed sample being
 processed*. Judging age by stamps rather than by arrival makes offline replay and the live node
-agree exactly, whatever the transport delay.
+agree exactly, whatever the transport delay. Samples from the future and clock jumps are handled
+as :mod:`tract_estimator.runtime.timing` describes: a torque or gear stamped more than
+``max_future_s`` ahead of the newest wheel speeds is rejected, and when the wheel-speed stamps go
+back by more than that, accepted samples stamped ahead of the new time are dropped (and the
+friction estimate starts again from its prior).
 
 Status of each output, in order of precedence:
 
@@ -12,7 +16,9 @@ Status of each output, in order of precedence:
   The estimate is still computed from the last accepted values (torque 0 and neutral before the
   first ones), but the published cap is ``fallback_torque_cap_nm``.
 * ``INVALID``: the latest sample of some input was rejected (non-finite, out of range, a gear the
-  drivetrain does not have). The last accepted value stays in use until its timeout.
+  drivetrain does not have, stamped too far ahead). The last accepted value stays in use until
+  its timeout. Also when a published value came out non-finite
+  (:func:`~tract_estimator.runtime.finite.non_finite_values`): then the cap is the fallback.
 * ``OK``.
 """
 
@@ -36,10 +42,13 @@ from tract_estimator.core.friction import (
 from tract_estimator.core.loads import wheel_loads
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.observer import ObserverState, observe
-from tract_estimator.core.params import TractionParams, check_positive
+from tract_estimator.core.params import TractionParams
 from tract_estimator.core.pitch import PitchState, pitch_step
+from tract_estimator.core.ranges import ESTIMATOR_RANGES, check
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS
+from tract_estimator.runtime.finite import non_finite_values
 from tract_estimator.runtime.outputs import OutputRecord, Status, WheelQuad
+from tract_estimator.runtime.timing import StampClock, tolerance_ns
 
 
 class InputName(StrEnum):
@@ -102,6 +111,8 @@ class EstimatorSettings:
         max_abs_torque_nm: Largest plausible torque magnitude [N m].
         max_abs_wheel_speed_radps: Largest plausible wheel speed magnitude [rad/s].
         slip_speed_floor_mps: Lowest speed used as the slip denominator [m/s].
+        max_future_s: How far a torque or gear stamp may lead the newest wheel-speed stamp,
+            and how far wheel-speed stamps may step back before it is a clock jump [s].
         friction: The tire-force observer and the friction estimate (``estimator.friction.*``).
     """
 
@@ -112,17 +123,14 @@ class EstimatorSettings:
     max_abs_torque_nm: float = 5000.0
     max_abs_wheel_speed_radps: float = 500.0
     slip_speed_floor_mps: float = DEFAULT_SLIP_SPEED_FLOOR_MPS
+    max_future_s: float = 0.5
     friction: FrictionSettings = field(default_factory=FrictionSettings)
 
     def problems(self, prefix: str = 'estimator') -> list[str]:
-        """Every invalid setting, one line each with its dotted name and allowed range."""
+        """Every setting outside its range (``core.ranges.ESTIMATOR_RANGES``), one line each."""
         found: list[str] = []
-        for name in ('engine_torque_timeout_s', 'gear_timeout_s', 'wheel_speeds_timeout_s',
-                     'max_abs_torque_nm', 'max_abs_wheel_speed_radps', 'slip_speed_floor_mps'):
-            check_positive(found, f'{prefix}.{name}', getattr(self, name))
-        if not math.isfinite(self.fallback_torque_cap_nm):
-            found.append(f'{prefix}.fallback_torque_cap_nm = {self.fallback_torque_cap_nm!r}: '
-                         'must be a finite number')
+        for name in ESTIMATOR_RANGES:
+            check(found, ESTIMATOR_RANGES, prefix, name, getattr(self, name))
         found.extend(self.friction.problems(f'{prefix}.friction'))
         return found
 
@@ -198,7 +206,9 @@ class Estimator:
     settings: EstimatorSettings = field(default_factory=EstimatorSettings)
     model: VehicleModel = field(init=False)
     stats: dict[InputName, InputStats] = field(init=False)
+    clock: StampClock = field(init=False)
     _latest: _Latest = field(init=False)
+    _dropped: dict[InputName, str] = field(init=False)
     _observer: ObserverState | None = field(init=False)
     _friction: FrictionState = field(init=False)
     _pitch: PitchState | None = field(init=False)
@@ -208,7 +218,9 @@ class Estimator:
         """Build the vehicle model once and start with empty input statistics."""
         self.model = VehicleModel.from_params(self.params)
         self.stats = {name: InputStats() for name in InputName}
+        self.clock = StampClock()
         self._latest = _Latest()
+        self._dropped = {}
         self._restart_friction()
 
     def _restart_friction(self) -> None:
@@ -239,6 +251,7 @@ class Estimator:
         gear = self._latest.gear
         if gear is not None and gear.gear not in self.model.gears:
             self._latest.gear = None
+            self._dropped.pop(InputName.GEAR, None)
             self.stats[InputName.GEAR].reject(
                 f'{unknown_gear_message(gear.gear, params.drivetrain.gear_count)} '
                 '(not in the new configuration)')
@@ -251,6 +264,9 @@ class Estimator:
             stats.reject(f'torque_nm = {sample.torque_nm!r}: must be finite, within '
                          f'+-{limit:g} N m')
             return False
+        if ahead := self.clock.future_problem(sample.stamp_ns, self.settings.max_future_s):
+            stats.reject(ahead)
+            return False
         stats.accept(sample.stamp_ns)
         self._latest.torque = sample
         return True
@@ -261,12 +277,17 @@ class Estimator:
         if sample.gear not in self.model.gears:
             stats.reject(unknown_gear_message(sample.gear, self.params.drivetrain.gear_count))
             return False
+        if ahead := self.clock.future_problem(sample.stamp_ns, self.settings.max_future_s):
+            stats.reject(ahead)
+            return False
         stats.accept(sample.stamp_ns)
         self._latest.gear = sample
         return True
 
     def on_wheel_speeds(self, sample: WheelSpeedSample) -> EstimatorOutput:
         """Take a wheel-speed sample and evaluate the model: one output per call."""
+        if why := self.clock.advance(sample.stamp_ns, self.settings.max_future_s):
+            self._drop_ahead_of(sample.stamp_ns, why)
         stats = self.stats[InputName.WHEEL_SPEEDS]
         limit = self.settings.max_abs_wheel_speed_radps
         bad = [speed for speed in sample.wheel_speeds_radps
@@ -277,6 +298,24 @@ class Estimator:
             stats.accept(sample.stamp_ns)
             self._latest.wheel_speeds = sample
         return self._evaluate(sample.stamp_ns)
+
+    def _drop_ahead_of(self, stamp_ns: int, why: str) -> None:
+        """Forget accepted samples stamped more than the tolerance after ``stamp_ns``.
+
+        After a clock jump (not at the first wheel speeds) the friction estimate restarts too:
+        its evidence belongs to the other time line.
+        """
+        latest, limit_ns = self._latest, tolerance_ns(self.settings.max_future_s)
+        for name, attribute in (('engine_torque', 'torque'), ('gear', 'gear'),
+                                ('wheel_speeds', 'wheel_speeds')):
+            sample = getattr(latest, attribute)
+            if sample is not None and sample.stamp_ns - stamp_ns > limit_ns:
+                setattr(latest, attribute, None)
+                self._dropped[InputName(name)] = (
+                    f'{name}: dropped, stamped {(sample.stamp_ns - stamp_ns) * 1e-9:.3f} s '
+                    f'after the wheel speeds ({why})')
+        if self.clock.jumps:
+            self._restart_friction()
 
     def _observe(self, stamp_ns: int, torque: float, speeds: WheelQuad,
                  state: Kinematics) -> tuple[float, float] | None:
@@ -361,7 +400,7 @@ class Estimator:
                 (InputName.GEAR, latest.gear, settings.gear_timeout_s),
                 (InputName.WHEEL_SPEEDS, latest.wheel_speeds, settings.wheel_speeds_timeout_s)):
             if last is None:
-                stale.append(f'{name}: none received yet')
+                stale.append(self._dropped.get(name, f'{name}: none received yet'))
             elif (stamp_ns - last.stamp_ns) * 1e-9 > timeout_s:
                 stale.append(f'{name}: {(stamp_ns - last.stamp_ns) * 1e-9:.3f} s old, '
                              f'timeout {timeout_s:g} s')
@@ -390,11 +429,18 @@ class Estimator:
                             slip_speed_floor_mps=settings.slip_speed_floor_mps, state=state,
                             observed_force_n=observed[0] if past_peak and observed else None)
         loads = self._body_loads(stamp_ns, estimate, state)
+        friction_std = friction.friction_std if online else 0.0
+        utilization = observed[1] / mu if observed is not None else 0.0
+        # A value the physics could not bound is no estimate: never OK, never its cap.
+        if not_finite := non_finite_values(estimate, gear, loads=loads, friction=(
+                mu, friction_std, friction.lower_bound, utilization)):
+            invalid.append(f'outputs: {not_finite} not finite')
         if stale:
             status, reasons = Status.STALE, (*stale, *invalid)
             cap = settings.fallback_torque_cap_nm
         elif invalid:
-            status, reasons, cap = Status.INVALID, tuple(invalid), estimate.torque_cap_nm
+            status, reasons = Status.INVALID, tuple(invalid)
+            cap = settings.fallback_torque_cap_nm if not_finite else estimate.torque_cap_nm
         else:
             status, reasons, cap = Status.OK, (), estimate.torque_cap_nm
         record = OutputRecord(
@@ -403,8 +449,7 @@ class Estimator:
             margin=estimate.margin, speed_mps=estimate.speed_mps, accel_mps2=estimate.accel_mps2,
             friction_coefficient=mu, slip_ratio=estimate.slip_ratio, torque_cap_nm=cap,
             cap_active=torque > cap, engine_torque_nm=torque, gear=gear,
-            friction_std=friction.friction_std if online else 0.0,
-            friction_lower_bound=friction.lower_bound,
-            friction_utilization=observed[1] / mu if observed is not None else 0.0,
+            friction_std=friction_std, friction_lower_bound=friction.lower_bound,
+            friction_utilization=utilization,
             friction_source=friction.source if online else FrictionSource.PRIOR)
         return EstimatorOutput(record=record, reasons=reasons, estimate=estimate)

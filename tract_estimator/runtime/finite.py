@@ -1,0 +1,43 @@
+"""Which values of an estimate are not finite: such an output is never OK (see the estimator)."""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from tract_estimator.core.driveline import NEUTRAL
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from tract_estimator.core.estimate import Estimate
+
+
+def non_finite_values(estimate: Estimate, gear: int, *,
+                      loads: Sequence[float] | None = None,
+                      friction: Sequence[float] = ()) -> str:
+    """The names of the published values that are not finite, '' when all are.
+
+    Loads (``loads`` when given: those published, else the estimate's), drive force, traction
+    limit, margin, speed, acceleration, slip ratios, the friction values (``friction``) and the
+    torque cap; the cap is ``+inf`` in neutral by design (no torque reaches the wheels), so that
+    one is fine.
+    """
+    published_loads = estimate.loads.as_tuple() if loads is None else tuple(loads)
+    cap = estimate.torque_cap_nm
+    cap_ok = math.isfinite(cap) or (gear == NEUTRAL and cap == math.inf)
+    # One sum is non-finite as soon as one term is (inf - inf is NaN): the cheap check first.
+    if cap_ok and math.isfinite(
+            sum(published_loads) + estimate.drive_force_n + estimate.limit.force_n
+            + estimate.margin + estimate.speed_mps + estimate.accel_mps2
+            + sum(estimate.slip_ratio) + sum(friction)):
+        return ''
+    values = {'loads': published_loads, 'drive_force_n': (estimate.drive_force_n,),
+              'traction_limit_n': (estimate.limit.force_n,), 'margin': (estimate.margin,),
+              'speed_mps': (estimate.speed_mps,), 'accel_mps2': (estimate.accel_mps2,),
+              'slip_ratio': estimate.slip_ratio, 'friction': tuple(friction)}
+    names = [name for name, items in values.items()
+             if not all(math.isfinite(item) for item in items)]
+    if not cap_ok:
+        names.append('torque_cap_nm')
+    return ', '.join(names)
