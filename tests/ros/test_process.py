@@ -5,6 +5,8 @@ from __future__ import annotations
 import ast
 import os
 import py_compile
+import random
+import re
 import shutil
 import signal
 import subprocess
@@ -14,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from tract_estimator.config.parameter_schema import PHYSICS_PARAMETERS
 from tract_estimator.config.params_file import load_params
 from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.model import VehicleModel
@@ -155,3 +158,141 @@ def test_launch_file_compiles_and_names_the_executable(tmp_path: Path) -> None:
         constant = keywords[name]
         assert isinstance(constant, ast.Constant)
         assert constant.value == value
+    # No silent default car: the parameter file is a required launch argument.
+    [params_file] = [node for node in ast.walk(ast.parse(path.read_text(encoding='utf-8')))
+                     if isinstance(node, ast.Call)
+                     and getattr(node.func, 'id', '') == 'DeclareLaunchArgument'
+                     and isinstance(node.args[0], ast.Constant)
+                     and node.args[0].value == 'params_file']
+    assert 'default_value' not in {item.arg for item in params_file.keywords}
+
+
+def _output(result: subprocess.CompletedProcess[str]) -> str:
+    return result.stdout + result.stderr
+
+
+def test_tract_help_lists_node_and_node_help_names_tract_node(ros_domain_id: int) -> None:
+    """`tract --help` lists node; `tract node --help` names `tract node` and --ros-args."""
+    listing = _run([sys.executable, '-m', 'tract_estimator.cli.main', '--help'], ros_domain_id)
+    assert listing.returncode == 0
+    assert re.search(r'^\s+node\s+the estimator node itself', listing.stdout, re.MULTILINE)
+    node_help = _run([sys.executable, '-m', 'tract_estimator.cli.main', 'node', '--help'],
+                     ros_domain_id)
+    assert node_help.returncode == 0
+    assert node_help.stdout.startswith('usage: tract node [-h] [--executor {single,multi}] '
+                                       '[--ros-args ROS_ARGUMENTS ...]')
+    assert 'ROS arguments (parameter file, -p name:=value, remaps, namespace) go after' \
+        in ' '.join(node_help.stdout.split())
+
+
+def test_without_parameters_the_node_refuses_to_start(ros_domain_id: int) -> None:
+    """No file: exit 1, every required key named, the way to the example car, no traceback."""
+    result = _run([*_node_command(), '--ros-args', '-p', 'road.friction_coefficient:=0.5'],
+                  ros_domain_id)
+    assert result.returncode == 1
+    output = _output(result)
+    for spec in PHYSICS_PARAMETERS:
+        if spec.required and spec.name != 'road.friction_coefficient':
+            assert f'{spec.name}: missing ({spec.description})' in output
+    assert 'road.friction_coefficient: missing' not in output
+    assert 'use_example_vehicle:=true' in output
+    assert 'Traceback' not in output
+
+
+def test_an_empty_gear_list_is_named_not_a_traceback(tmp_path: Path, ros_domain_id: int) -> None:
+    """`gear_ratios: []` (no type, no value for rcl) exits 1 with one problem line."""
+    text = RWD_CONFIG.read_text(encoding='utf-8').replace(
+        'gear_ratios: [3.5, 2.14, 1.36, 1.0, 0.78]', 'gear_ratios: []')
+    path = tmp_path / 'empty_gears.yaml'
+    path.write_text(text, encoding='utf-8')
+    result = _run([*_node_command(), '--ros-args', '--params-file', str(path)], ros_domain_id)
+    assert result.returncode == 1
+    output = _output(result)
+    assert ('drivetrain.gear_ratios = []: must be a non-empty list of floating-point numbers'
+            in output)
+    assert 'Traceback' not in output and 'Uninitialized' not in output
+
+
+def _caught_signals(pid: int) -> int:
+    """The SigCgt mask of a process: which signals it has handlers for."""
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('SigCgt:'):
+            return int(line.split()[1], 16)
+    return 0
+
+
+def _wait_for_our_handlers(process: subprocess.Popen[str]) -> None:
+    """Wait until the process catches SIGTERM: Python does not, only our stop handler does."""
+    bit = 1 << (signal.SIGTERM - 1)
+    deadline = time.monotonic() + PROCESS_TIMEOUT_S
+    while time.monotonic() < deadline and process.poll() is None:
+        try:
+            if _caught_signals(process.pid) & bit:
+                return
+        except FileNotFoundError:
+            return
+        time.sleep(0.001)
+
+
+@pytest.mark.skipif(not Path('/proc/self/status').exists(), reason='needs /proc')
+def test_stop_signals_at_random_early_times_exit_cleanly(ros_domain_id: int) -> None:
+    """SIGINT and SIGTERM at random times of the start-up: exit 0, at most one line, no trace.
+
+    The times start once the entry point has installed its handler, its very first statement
+    (the interpreter's own start before it, ~20 ms, is outside the program's reach).
+    """
+    chooser = random.Random(12)
+    commands = [_node_command(), [sys.executable, '-m', 'tract_estimator.ros.node'],
+                [sys.executable, '-m', 'tract_estimator.cli.main', 'node']]
+    outcomes = []
+    for trial in range(15):
+        command = [*commands[trial % 3], '--ros-args', '--params-file', str(RWD_CONFIG)]
+        stop = (signal.SIGINT, signal.SIGTERM)[trial % 2]
+        delay_s = chooser.uniform(0.0, 0.8)
+        process = subprocess.Popen(command, env=_environment(ros_domain_id), cwd=REPO_ROOT,
+                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        _wait_for_our_handlers(process)
+        time.sleep(delay_s)
+        process.send_signal(stop)
+        try:
+            output, _ = process.communicate(timeout=PROCESS_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            output, _ = process.communicate()
+            pytest.fail(f'{stop.name} after {delay_s:.3f} s: no exit\n{output}')
+        outcomes.append((stop.name, round(delay_s, 3), process.returncode, output))
+        assert process.returncode == 0, outcomes[-1]
+        assert 'Traceback' not in output and 'KeyboardInterrupt' not in output, outcomes[-1]
+        stopped = [line for line in output.splitlines() if 'stopped by' in line]
+        assert len(stopped) <= 1, outcomes[-1]
+    # Both phases were hit: stopped while importing or starting, and stopped while spinning.
+    assert any('while starting' in output for *_rest, output in outcomes)
+    assert any('parameters from' in output for *_rest, output in outcomes)
+
+
+def test_the_startup_line_and_a_second_node_of_the_same_name(ros_domain_id: int) -> None:
+    """Each node logs its vehicle and source; the second of one name warns how to rename."""
+    domain = ros_domain_id
+    command = [*_node_command(), '--ros-args', '--params-file', str(RWD_CONFIG)]
+    processes = []
+    try:
+        for _ in range(2):
+            processes.append(subprocess.Popen(
+                command, env=_environment(domain), cwd=REPO_ROOT, stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT, text=True))
+            time.sleep(0.3)
+        time.sleep(4.0)  # the nodes look for each other during their first 3 s
+    finally:
+        for process in processes:
+            process.send_signal(signal.SIGINT)
+        outputs = [process.communicate(timeout=PROCESS_TIMEOUT_S)[0] for process in processes]
+    for process, output in zip(processes, outputs, strict=True):
+        assert process.returncode == 0, output
+        assert (f'/tract_estimator: vehicle 1791.69 kg, rwd (rear solid axle, open '
+                f'differential), 5 gears, tire radius 0.3302 m; friction fixed at mu 0.62 '
+                f'(road.friction_coefficient); parameters from {RWD_CONFIG}') in output
+    warnings = [line for output in outputs for line in output.splitlines()
+                if 'another node named /tract_estimator is on the ROS graph' in line]
+    assert warnings, outputs
+    assert all('-r __node:=NEW_NAME' in line and '-r __ns:=/NAMESPACE' in line
+               for line in warnings)

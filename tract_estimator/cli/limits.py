@@ -12,7 +12,7 @@ from tract_estimator.config.params_file import load_params
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.loads import WHEEL_NAMES
 from tract_estimator.core.model import VehicleModel
-from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT
+from tract_estimator.core.ranges import ROAD_RANGES
 from tract_estimator.core.steady_state import SteadyStateLimits, steady_state_limits
 from tract_estimator.core.units import STANDARD_GRAVITY_MPS2, n_to_lbf
 
@@ -31,7 +31,8 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                         help='ROS parameter file of the vehicle (e.g. config/gillespie_rwd.yaml)')
     parser.add_argument('--mu', type=float, metavar='X',
                         help='peak friction coefficient to use instead of the file\'s '
-                             f'road.friction_coefficient, in (0, {MAX_FRICTION_COEFFICIENT:g}]')
+                             f"road.friction_coefficient, in "
+                             f"{ROAD_RANGES['friction_coefficient'].interval}")
     parser.add_argument('--json', action='store_true',
                         help='print one JSON object instead of a table')
     parser.set_defaults(handler=run)

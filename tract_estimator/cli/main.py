@@ -4,6 +4,8 @@ Each subcommand lives in its own module exposing ``register(subparsers)``, which
 and sets ``handler``, a function taking the parsed arguments and returning the exit code. An
 error of :data:`~tract_estimator.cli.exit_codes.EXIT_CODES` that a handler lets through is
 printed as one line and exits with the table's code, as the handlers' own reports do.
+``tract node`` and ``tract can-bridge`` are the exceptions: everything after them goes to the
+node's own main untouched (``--ros-args ...``), so they are only listed here.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from tract_estimator import stop_signals
 from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 
 SUBCOMMAND_MODULES = (
@@ -22,8 +25,13 @@ SUBCOMMAND_MODULES = (
     'tract_estimator.cli.replay',
     'tract_estimator.cli.import_can',
     'tract_estimator.cli.prototype',
+    'tract_estimator.cli.param',
 )
-"""Modules that each register one subcommand, in the order ``--help`` lists them."""
+"""Modules that each register one subcommand, in the order ``--help`` lists them (``node``
+comes after ``replay``)."""
+
+NODE_HELP = ('the estimator node itself, as tract_estimator_node: tract node [--executor '
+             'single|multi] --ros-args --params-file FILE ... (tract node --help)')
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,26 +44,37 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True)
     for module_name in SUBCOMMAND_MODULES:
         importlib.import_module(module_name).register(subparsers)
+        if module_name.endswith('.replay'):
+            subparsers.add_parser('node', help=NODE_HELP, add_help=False)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``tract`` with ``argv`` (the process arguments when None); return the exit code."""
+    """Run ``tract`` with ``argv`` (the process arguments when None); return the exit code.
+
+    A SIGINT or SIGTERM that a subcommand does not handle itself ends it with one line and
+    exit code 130.
+    """
     arguments = list(sys.argv[1:] if argv is None else argv)
     # `tract node` and `tract can-bridge` hand everything after them to rclpy untouched.
     if arguments[:1] == ['node']:
+        stop_signals.rename('tract node', 0)
         from tract_estimator.ros.node import main as node_main
 
-        return node_main(['tract_estimator_node', *arguments[1:]])
+        return node_main(['tract node', *arguments[1:]])
     if arguments[:1] == ['can-bridge']:
         from tract_estimator.ros.can_bridge import main as bridge_main
 
+        # The bridge handles SIGINT and SIGTERM itself, as when run as tract_can_bridge.
+        stop_signals.release()
         return bridge_main(['tract_can_bridge', *arguments[1:]])
     parser = build_parser()
-    parsed = parser.parse_args(arguments)
-    handler = parsed.handler
+    stop_signals.running()
+    command = arguments[0] if arguments else ''
     try:
-        return int(handler(parsed))
+        parsed = parser.parse_args(arguments)
+        command = parsed.command
+        return int(parsed.handler(parsed))
     except BrokenPipeError:
         # The reader of our output went away (`tract limits | head`): not an error of ours.
         # Point stdout at /dev/null so the interpreter's final flush does not fail again.
@@ -63,12 +82,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return int(ExitCode.OK)
     except KeyboardInterrupt:
-        print(f'tract {parsed.command}: interrupted', file=sys.stderr)
+        received = stop_signals.received()
+        how = f'stopped by {received.name}' if received else 'interrupted'
+        print(f'tract {command}: {how}', file=sys.stderr)
         return int(ExitCode.INTERRUPTED)
     except HANDLED_ERRORS as err:
-        print(f'tract {parsed.command}: {err}', file=sys.stderr)
+        print(f'tract {command}: {err}', file=sys.stderr)
         return int(exit_code(err))
 
 
 if __name__ == '__main__':
+    stop_signals.install('tract', ExitCode.INTERRUPTED)
     sys.exit(main())

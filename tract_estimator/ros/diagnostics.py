@@ -6,7 +6,9 @@ report. Level, in order of precedence:
 * ERROR: a callback raised an unexpected exception since the last report;
 * STALE: no output published yet, or no wheel speeds received during the last period;
 * WARN: the latest output is STALE or INVALID, an input was rejected since the last report,
-  or a negative traction margin (beyond the limit) was seen since the last report;
+  a negative traction margin (beyond the limit) was seen since the last report, or time went
+  back since the last report (the node clock, or the wheel-speed stamps: a ``/clock`` reset, a
+  bag played with ``--loop``);
 * OK.
 
 Rates and ages are measured on the node clock (sim time when ``use_sim_time``) at receipt;
@@ -27,6 +29,7 @@ if TYPE_CHECKING:
     from collections.abc import Mapping
 
     from tract_estimator.runtime import EstimatorOutput, InputStats
+    from tract_estimator.runtime.timing import StampClock
 
 _NS_PER_S = 1e9
 
@@ -61,11 +64,15 @@ class TractionDiagnostics:
         default_factory=lambda: {name: InputActivity() for name in InputName})
     outputs_published: int = 0
     callback_errors: int = 0
+    clock_jumps: int = 0
+    last_clock_jump_s: float = 0.0
     _min_margin: float = math.inf
     _last_output: EstimatorOutput | None = None
     _rejected_at_report: dict[InputName, int] = field(
         default_factory=lambda: dict.fromkeys(InputName, 0))
     _errors_at_report: int = 0
+    _clock_jumps_at_report: int = 0
+    _stamp_jumps_at_report: int = 0
 
     def on_input(self, name: InputName, now_ns: int) -> None:
         """Count a message received on ``name`` at node-clock time ``now_ns`` [ns]."""
@@ -85,20 +92,47 @@ class TractionDiagnostics:
         """Count an unexpected exception caught in a callback."""
         self.callback_errors += 1
 
-    def report(self, stats: Mapping[InputName, InputStats], now_ns: int) -> DiagnosticStatus:
-        """Build the status for the period ending at ``now_ns`` [ns] and start a new period."""
+    def on_clock_jump(self, back_s: float, now_ns: int) -> None:
+        """The node clock went back ``back_s`` [s] to ``now_ns``: restart the period and ages.
+
+        Receipt times of the old time would give negative ages and rates; they are forgotten
+        (ages read ``unknown`` until the next message) and the period restarts now.
+        """
+        self.clock_jumps += 1
+        self.last_clock_jump_s = back_s
+        self.period_start_ns = now_ns
+        for activity in self.activity.values():
+            activity.received_in_period = 0
+            activity.last_receipt_ns = None
+
+    def report(self, stats: Mapping[InputName, InputStats], now_ns: int, *,
+               stamp_clock: StampClock | None = None) -> DiagnosticStatus:
+        """Build the status for the period ending at ``now_ns`` [ns] and start a new period.
+
+        ``stamp_clock`` is the estimator's (its jumps of the wheel-speed stamps are reported).
+        """
+        if now_ns < self.period_start_ns:  # the clock went back with no input since
+            self.on_clock_jump((self.period_start_ns - now_ns) / _NS_PER_S, now_ns)
+        stamp_jumps = stamp_clock.jumps if stamp_clock is not None else 0
         elapsed_s = (now_ns - self.period_start_ns) / _NS_PER_S
         rejected_since = {name: stats[name].rejected - self._rejected_at_report[name]
                           for name in InputName}
         errors_since = self.callback_errors - self._errors_at_report
-        level, message = self._level(rejected_since, errors_since, stats)
+        jumps = []
+        if self.clock_jumps > self._clock_jumps_at_report:
+            jumps.append(f'the node clock went back {self.last_clock_jump_s:.3f} s')
+        if stamp_clock is not None and stamp_jumps > self._stamp_jumps_at_report:
+            jumps.append(f'the {stamp_clock.last_jump}: inputs stamped after it dropped')
+        level, message = self._level(rejected_since, errors_since, stats, jumps)
         values: list[KeyValue] = []
         for name in InputName:
             activity, input_stats = self.activity[name], stats[name]
             rate = (f'{activity.received_in_period / elapsed_s:.2f}' if elapsed_s > 0.0
                     else 'n/a')
-            age = ('never' if activity.last_receipt_ns is None
-                   else f'{(now_ns - activity.last_receipt_ns) / _NS_PER_S:.3f}')
+            if activity.last_receipt_ns is not None:
+                age = f'{(now_ns - activity.last_receipt_ns) / _NS_PER_S:.3f}'
+            else:
+                age = 'unknown (the clock went back)' if self.clock_jumps else 'never'
             values += [
                 KeyValue(key=f'{name} rate [Hz]', value=rate),
                 KeyValue(key=f'{name} age [s]', value=age),
@@ -120,13 +154,17 @@ class TractionDiagnostics:
                      value=last.record.friction_source.name if last else 'n/a'),
             KeyValue(key='outputs published', value=str(self.outputs_published)),
             KeyValue(key='callback errors', value=str(self.callback_errors)),
+            KeyValue(key='node clock jumps back', value=str(self.clock_jumps)),
+            KeyValue(key='wheel_speeds stamp jumps back', value=str(stamp_jumps)),
         ]
         self._start_period(stats, now_ns)
+        self._clock_jumps_at_report = self.clock_jumps
+        self._stamp_jumps_at_report = stamp_jumps
         return DiagnosticStatus(level=level, name=self.name, message=message,
                                 hardware_id=self.hardware_id, values=values)
 
     def _level(self, rejected_since: Mapping[InputName, int], errors_since: int,
-               stats: Mapping[InputName, InputStats]) -> tuple[bytes, str]:
+               stats: Mapping[InputName, InputStats], jumps: list[str]) -> tuple[bytes, str]:
         phrases: list[str] = []
         if errors_since:
             phrases.append(f'{errors_since} callback error(s)')
@@ -146,6 +184,7 @@ class TractionDiagnostics:
         if self._min_margin < 0.0:
             warnings.append(f'beyond the traction limit (minimum margin '
                             f'{self._min_margin:.3f})')
+        warnings.extend(jumps)
         phrases += warnings
         if errors_since:
             level = DiagnosticStatus.ERROR

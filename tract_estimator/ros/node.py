@@ -7,14 +7,24 @@ input checks are the estimator's; this module only does ROS plumbing. Topics, ty
 are those of ``docs/interfaces.md``; ``docs/node.md`` describes them with the parameters.
 
 Run it as ``tract_estimator_node``, ``tract node`` or ``python -m tract_estimator.ros.node``,
-each followed by ``--ros-args ...``.
+each followed by ``--ros-args ...``. It starts only with a complete vehicle: every required
+vehicle and drivetrain parameter set (by ``--params-file`` or ``-p``), or
+``-p use_example_vehicle:=true`` for the built-in example car; it then logs one line naming the
+vehicle and where its parameters came from.
 """
 
 from __future__ import annotations
 
+if __name__ == '__main__':  # python -m tract_estimator.ros.node: stop signals before imports
+    from tract_estimator import stop_signals as _early_stop_signals
+
+    _early_stop_signals.install('tract_estimator_node', 0)
+
 import argparse
 import os
+import re
 import sys
+import textwrap
 import threading
 import traceback
 from collections.abc import Callable, Sequence
@@ -24,6 +34,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import (
     ExternalShutdownException,
     MultiThreadedExecutor,
@@ -34,6 +45,9 @@ from rclpy.utilities import ok, remove_ros_args, try_shutdown
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
+from tract_estimator import stop_signals
+from tract_estimator.core.model import VehicleModel
+from tract_estimator.core.params import Layout, TractionParams
 from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.ros.conversions import (
     OUTPUT_MESSAGE_TYPES,
@@ -45,12 +59,16 @@ from tract_estimator.ros.conversions import (
 from tract_estimator.ros.diagnostics import TractionDiagnostics
 from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.ros.parameters import (
+    EXAMPLE_VEHICLE_HINT,
     NODE_PARAMETERS,
+    PHYSICS_PARAMETERS,
+    USE_EXAMPLE_VEHICLE,
     ConfigurationError,
     NodeConfiguration,
     configuration_from_flat,
     current_parameters,
     declare_node_parameters,
+    given_parameters,
     plain_value,
     usage_lines,
 )
@@ -67,6 +85,12 @@ NODE_NAME = 'tract_estimator'
 ERROR_LOG_THROTTLE_S = 5.0
 """Least time between two logs of caught callback exceptions [s]; all are counted."""
 
+NAME_CHECK_PERIOD_S = 0.5
+"""How often the node looks for another node of its name on the graph at start-up [s]."""
+
+NAME_CHECKS = 6
+"""How many times it looks (discovery takes a moment), then stops looking."""
+
 _PARAMETER_NAMES = frozenset(spec.name for spec in NODE_PARAMETERS)
 
 
@@ -79,16 +103,21 @@ class TractEstimatorNode(TypedNode):
 
     def __init__(self, *, node_name: str = NODE_NAME, namespace: str | None = None,
                  context: Context | None = None, cli_args: list[str] | None = None,
-                 parameter_overrides: list[Parameter] | None = None) -> None:
-        """Declare the parameters, validate them, and create the topics and the timer."""
+                 parameter_overrides: list[Parameter] | None = None,
+                 parameter_source: str = 'parameter overrides') -> None:
+        """Declare the parameters, validate them, and create the topics and the timers.
+
+        ``parameter_source`` says where the parameters came from, for the start-up line (the
+        node's main names the parameter files and counts the ``-p`` overrides).
+        """
         super().__init__(node_name, namespace=namespace, context=context, cli_args=cli_args,
                          parameter_overrides=parameter_overrides)
         problems = declare_node_parameters(self)
         configuration: NodeConfiguration | None = None
         try:
-            configuration = configuration_from_flat(current_parameters(self))
+            configuration = _checked_configuration(current_parameters(self))
         except ConfigurationError as err:
-            problems.extend(err.problems)
+            problems.extend(problem for problem in err.problems if problem not in problems)
         if problems or configuration is None:
             name = self.get_fully_qualified_name()
             self.destroy_node()
@@ -122,6 +151,16 @@ class TractEstimatorNode(TypedNode):
             configuration.diagnostics_period_s, self._guarded('diagnostics', self._report))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        # Receipt times stamp the zero-stamped inputs; a node clock that goes back (a /clock
+        # reset, a bag played with --loop) is noticed here and restarts the diagnostics.
+        self._last_receipt_ns: int | None = None
+        self._name_checks_left = NAME_CHECKS
+        self._name_timer = self.create_timer(
+            NAME_CHECK_PERIOD_S, self._guarded('name check', self._check_same_name),
+            clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(startup_line(self.get_fully_qualified_name(),
+                                            configuration.params, parameter_source,
+                                            example_keys=self._example_keys()))
 
     @property
     def estimator(self) -> Estimator:
@@ -130,6 +169,43 @@ class TractEstimatorNode(TypedNode):
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
+
+    def _example_keys(self) -> list[str]:
+        """The vehicle, drivetrain and road keys taken from the example car."""
+        if self.get_parameter(USE_EXAMPLE_VEHICLE.name).value is not True:
+            return []
+        given = given_parameters(self)
+        return [spec.name for spec in PHYSICS_PARAMETERS if spec.name not in given]
+
+    def same_name_count(self) -> int:
+        """How many nodes on the graph have this node's fully-qualified name, itself included."""
+        own = (self.get_name(), self.get_namespace())
+        return sum(1 for entry in self.get_node_names_and_namespaces() if entry == own)
+
+    def _check_same_name(self) -> None:
+        self._name_checks_left -= 1
+        count = self.same_name_count()
+        if count > 1:
+            name = self.get_fully_qualified_name()
+            self.get_logger().warning(
+                f'another node named {name} is on the ROS graph ({count} in all): each would '
+                'publish its own outputs and /diagnostics on the same topics; rename this one '
+                'with --ros-args -r __node:=NEW_NAME or move it with -r __ns:=/NAMESPACE')
+        if count > 1 or self._name_checks_left <= 0:
+            self._name_timer.cancel()
+
+    def _receipt_ns(self) -> int:
+        """The node clock now [ns], watching for it going back by more than max_future_s."""
+        now_ns = self._now_ns()
+        last_ns, self._last_receipt_ns = self._last_receipt_ns, now_ns
+        if last_ns is not None and last_ns - now_ns > self._estimator.settings.max_future_s * 1e9:
+            back_s = (last_ns - now_ns) * 1e-9
+            self._diagnostics.on_clock_jump(back_s, now_ns)
+            self.get_logger().warning(
+                f'the node clock went back {back_s:.3f} s (a /clock reset, a bag played with '
+                '--loop): ages and rates restart; zero-stamped inputs are stamped on the new '
+                'time', throttle_duration_sec=ERROR_LOG_THROTTLE_S)
+        return now_ns
 
     def _guarded(self, what: str, callback: Callable[..., None]) -> Callable[..., None]:
         """``callback`` wrapped so that an exception is counted and logged, never raised."""
@@ -144,19 +220,19 @@ class TractEstimatorNode(TypedNode):
         return run
 
     def _on_engine_torque(self, msg: EngineTorque) -> None:
-        now_ns = self._now_ns()
+        now_ns = self._receipt_ns()
         self._diagnostics.on_input(InputName.ENGINE_TORQUE, now_ns)
         with self._lock:
             self._estimator.on_engine_torque(torque_sample(msg, now_ns))
 
     def _on_gear(self, msg: GearState) -> None:
-        now_ns = self._now_ns()
+        now_ns = self._receipt_ns()
         self._diagnostics.on_input(InputName.GEAR, now_ns)
         with self._lock:
             self._estimator.on_gear(gear_sample(msg, now_ns))
 
     def _on_wheel_speeds(self, msg: WheelSpeeds) -> None:
-        now_ns = self._now_ns()
+        now_ns = self._receipt_ns()
         self._diagnostics.on_input(InputName.WHEEL_SPEEDS, now_ns)
         with self._lock:
             output = self._estimator.on_wheel_speeds(wheel_speed_sample(msg, now_ns))
@@ -168,7 +244,8 @@ class TractEstimatorNode(TypedNode):
     def _report(self) -> None:
         now_ns = self._now_ns()
         with self._lock:
-            status = self._diagnostics.report(self._estimator.stats, now_ns)
+            status = self._diagnostics.report(self._estimator.stats, now_ns,
+                                              stamp_clock=self._estimator.clock)
         header = Header(stamp=self.get_clock().now().to_msg())
         self._diagnostics_pub.publish(DiagnosticArray(header=header, status=[status]))
 
@@ -178,7 +255,7 @@ class TractEstimatorNode(TypedNode):
             flat = current_parameters(self)
             flat.update({item.name: plain_value(item.value) for item in parameters
                          if item.name in _PARAMETER_NAMES})
-            configuration_from_flat(flat)
+            _checked_configuration(flat)
         except ConfigurationError as err:
             return SetParametersResult(successful=False, reason='; '.join(err.problems))
         except Exception as err:  # noqa: BLE001 -- refuse the update rather than raise
@@ -186,15 +263,27 @@ class TractEstimatorNode(TypedNode):
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, parameters: list[Parameter]) -> None:
-        """Put an accepted update in force: estimator, diagnostics period and hardware_id."""
+        """Put an accepted update in force; whatever goes wrong, the node keeps running.
+
+        rclpy raises what a post-set callback raises out of ``set_parameters``, which ends the
+        node when it serves the SetParameters service: here an exception leaves the previous
+        configuration in force, is counted in /diagnostics and logged.
+        """
         changed = sorted(item.name for item in parameters if item.name in _PARAMETER_NAMES)
         if not changed:
             return
         try:
-            configuration = configuration_from_flat(current_parameters(self))
-        except ConfigurationError as err:  # validated just before; keep the old one if not
-            self.get_logger().error(f'parameter update not applied: {err}')
-            return
+            self._reconfigure(changed)
+        except Exception:  # noqa: BLE001 -- a parameter update must never take the node down
+            self._diagnostics.on_callback_error()
+            self.get_logger().error(
+                f'parameter update of {", ".join(changed)} not applied: the previous '
+                'configuration stays in force (the parameters now read the new values; set '
+                f'them again); counted in /diagnostics:\n{traceback.format_exc()}')
+
+    def _reconfigure(self, changed: list[str]) -> None:
+        """Build the new configuration, then swap it in: the estimator, the diagnostics."""
+        configuration = _checked_configuration(current_parameters(self))
         with self._lock:
             self._estimator.reconfigure(configuration.params, configuration.settings)
             self._diagnostics.hardware_id = (configuration.hardware_id
@@ -205,6 +294,56 @@ class TractEstimatorNode(TypedNode):
                 configuration.diagnostics_period_s, self._guarded('diagnostics', self._report))
         self._configuration = configuration
         self.get_logger().info(f'parameters updated: {", ".join(changed)}')
+
+
+def _checked_configuration(flat: dict[str, object]) -> NodeConfiguration:
+    """The validated configuration, with its vehicle model built once to be sure it can be.
+
+    Raises ConfigurationError listing the problems, or naming the exception of a model that
+    cannot be built (the ranges should make that impossible: this is the last line).
+    """
+    configuration = configuration_from_flat(flat)
+    try:
+        VehicleModel.from_params(configuration.params)
+    except Exception as err:  # refuse the parameters rather than fail in a callback later
+        raise ConfigurationError([f'cannot build the vehicle model: {err!r}']) from err
+    return configuration
+
+
+def _axle_text(params: TractionParams, axle: str) -> str:
+    drivetrain = params.drivetrain
+    construction = getattr(drivetrain, f'{axle}_axle').value
+    differential = getattr(drivetrain, f'{axle}_differential').value.replace('_', '-')
+    return f'{axle} {construction} axle, {differential} differential'
+
+
+def startup_line(node_name: str, params: TractionParams, source: str, *,
+                 example_keys: Sequence[str] = ()) -> str:
+    """The one line the node logs at start: vehicle, layout, friction and parameter source."""
+    vehicle, drivetrain = params.vehicle, params.drivetrain
+    layout = drivetrain.layout
+    if layout is Layout.AWD:
+        axles = (f'{_axle_text(params, "front")} and {_axle_text(params, "rear")}, '
+                 f'{drivetrain.front_torque_fraction:g} of the drive in front')
+    else:
+        axles = _axle_text(params, 'rear' if layout is Layout.RWD else 'front')
+    example = (f'; the built-in example car ({USE_EXAMPLE_VEHICLE.name}) for '
+               f'{len(example_keys)} keys not given' if example_keys else '')
+    return (f'{node_name}: vehicle {vehicle.mass_kg:g} kg, {layout.value} ({axles}), '
+            f'{drivetrain.gear_count} gears, tire radius {vehicle.tire_radius_m:g} m; friction '
+            f'fixed at mu {params.road.friction_coefficient:g} (road.friction_coefficient); '
+            f'parameters from {source}{example}')
+
+
+def parameter_source(arguments: Sequence[str]) -> str:
+    """Where the ROS arguments take the parameters from: files and ``-p`` overrides."""
+    files = [arguments[index + 1] for index, item in enumerate(arguments[:-1])
+             if item == '--params-file']
+    overrides = sum(1 for item in arguments if item in ('-p', '--param'))
+    parts = [f'{", ".join(files)}'] if files else ['no parameter file']
+    if overrides:
+        parts.append(f'{overrides} -p override{"s" if overrides != 1 else ""}')
+    return ' and '.join(parts)
 
 
 EXECUTORS = ('single', 'multi')
@@ -237,16 +376,22 @@ def _usage_epilog() -> str:
         '',
         'Examples:',
         '  tract_estimator_node --ros-args --params-file config/gillespie_rwd.yaml',
-        '  tract node --ros-args -r __ns:=/car1 -r wheel_speeds:=ws_in -p use_sim_time:=true',
+        '  tract node --ros-args --params-file car1.yaml -r __ns:=/car1 -r wheel_speeds:=ws_in '
+        '-p use_sim_time:=true',
+        '  tract node --ros-args -p use_example_vehicle:=true     # the example car, to try it',
     ])
 
 
 def _parse_options(prog: str, arguments: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog=prog, formatter_class=argparse.RawDescriptionHelpFormatter,
-        description='Live traction estimation: per-wheel loads, traction margin and torque '
-                    'cap from engine torque, gear and wheel speeds. Arguments after --ros-args '
-                    'go to ROS.',
+        usage=f'{prog} [-h] [--executor {{{",".join(EXECUTORS)}}}] '
+              '[--ros-args ROS_ARGUMENTS ...]',
+        description=textwrap.fill(
+            'Live traction estimation: per-wheel loads, traction margin and torque cap from '
+            'engine torque, gear and wheel speeds. ROS arguments (parameter file, -p '
+            'name:=value, remaps, namespace) go after --ros-args; the vehicle and drivetrain '
+            'parameters are required (or -p use_example_vehicle:=true).', 79),
         epilog=_usage_epilog())
     parser.add_argument('--executor', choices=EXECUTORS, default='single',
                         help='executor that spins the node (default: single; multi runs '
@@ -254,16 +399,37 @@ def _parse_options(prog: str, arguments: Sequence[str]) -> argparse.Namespace:
     return parser.parse_args(list(arguments))
 
 
+_RCL_SOURCE_LOCATION = re.compile(r',? at /\S+:\d+')
+
+
+def _rcl_message(err: Exception) -> str:
+    """The error of rcl on one line, without its source locations (``at /src/parse.c:258``)."""
+    return ' '.join(_RCL_SOURCE_LOCATION.sub('', str(err)).split())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the node until SIGINT or shutdown; return the exit code.
+    """Run the node until SIGINT, SIGTERM or shutdown; return the exit code.
 
     ``argv`` is the full command line, program name first (``sys.argv`` when None). Exit codes:
-    0 after a clean shutdown or ``--help``, 1 for invalid parameters, 2 for invalid arguments.
+    0 after a clean shutdown, a stop signal (also one during start-up) or ``--help``; 1 for
+    invalid or missing parameters; 2 for invalid arguments or a parameter file rcl refuses.
     """
     arguments = list(sys.argv if argv is None else argv)
     prog = os.path.basename(arguments[0]) if arguments else ''
     if not prog or prog.endswith('.py'):  # python -m tract_estimator.ros.node
         prog = 'tract_estimator_node'
+    stop_signals.running()
+    try:
+        return _run(prog, arguments)
+    except KeyboardInterrupt:  # a stop signal before the node was spinning
+        received = stop_signals.received()
+        print(f'{prog}: stopped by {received.name if received else "SIGINT"} while starting',
+              file=sys.stderr)
+        try_shutdown()
+        return 0
+
+
+def _run(prog: str, arguments: list[str]) -> int:
     try:
         non_ros = remove_ros_args(arguments)
         options = _parse_options(prog, non_ros[1:])
@@ -271,16 +437,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as done:  # --help, or an argparse error already printed
         return done.code if isinstance(done.code, int) else 2
     except Exception as err:  # noqa: BLE001 -- rcl's errors: bad --ros-args or params file
-        print(f'{prog}: {err}', file=sys.stderr)
+        print(f'{prog}: {_rcl_message(err)}', file=sys.stderr)
         return 2
     try:
-        node = TractEstimatorNode()
+        node = TractEstimatorNode(parameter_source=parameter_source(arguments))
     except ConfigurationError as err:
-        rclpy.logging.get_logger(NODE_NAME).error(str(err))
+        hint = (f'\n  ({EXAMPLE_VEHICLE_HINT})'
+                if any(problem.split(': ', 1)[-1].startswith('missing (')
+                       for problem in err.problems) else '')
+        rclpy.logging.get_logger(NODE_NAME).error(f'{err}{hint}')
         try_shutdown()
         return 1
-    except (KeyboardInterrupt, ExternalShutdownException):  # stopped while starting up
+    except ExternalShutdownException:  # stopped while starting up
         try_shutdown()
+        return 0
+    except Exception:
+        if ok():
+            raise
+        try_shutdown()  # a stop signal shut the context down under the constructor
         return 0
     executor = _make_executor(options.executor)
     executor.add_node(node)

@@ -1,0 +1,27 @@
+"""The console scripts ``tract`` and ``tract_estimator_node``: stop signals first, then imports.
+
+Each installs the stop-signal handling (:mod:`tract_estimator.stop_signals`) before importing
+the program, whose imports (rclpy, the messages, numpy) take most of a second: a SIGINT or
+SIGTERM meanwhile ends the process with one line, never a traceback or a death by signal.
+"""
+
+from __future__ import annotations
+
+from tract_estimator import stop_signals
+from tract_estimator.cli.exit_codes import ExitCode
+
+
+def tract() -> int:
+    """Run the ``tract`` command with the process arguments; return its exit code."""
+    stop_signals.install('tract', ExitCode.INTERRUPTED)
+    from tract_estimator.cli.main import main
+
+    return main()
+
+
+def tract_estimator_node() -> int:
+    """Run the estimator node with the process arguments; return its exit code."""
+    stop_signals.install('tract_estimator_node', 0)
+    from tract_estimator.ros.node import main
+
+    return main()
