@@ -55,6 +55,7 @@ help:
 	@echo 'make demo       replay $(DEMO_BAG) through the live node: out/demo.mcap, out/demo.png'
 	@echo 'make test       setup, then ruff, mypy and pytest'
 	@echo 'make bags       regenerate the scenario bags in bags/ (byte-identical)'
+	@echo 'make soak       the node at 1 kHz for SOAK_S s (default 3600) with faults injected'
 	@echo 'make independent-bags  regenerate bags/independent/ (CommonRoad multi-body model)'
 	@echo 'make clean      remove build/ and out/'
 	@echo 'make distclean  remove build/, out/ and .venv/'
@@ -132,3 +133,4 @@ clean:
 distclean: clean
 	rm -rf $(VENV)
 include mk/bench.mk
+include mk/soak.mk
