@@ -48,7 +48,7 @@ DIAGNOSTICS_HARDWARE_ID = ParameterSpec(
     required=False)
 USE_EXAMPLE_VEHICLE = ParameterSpec(
     'use_example_vehicle', ParameterKind.BOOL, False,
-    'Run with the built-in example car of interfaces.md (1500 kg, rwd) for every vehicle, '
+    'Run with the built-in example car of docs/interfaces.md (1500 kg, rwd) for every vehicle, '
     'drivetrain and road key not given; without it a missing key stops the node at start-up',
     required=False, read_only=True)
 
