@@ -50,7 +50,7 @@ def test_mu_override(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bad_parameters_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """An invalid file or --mu gives exit code 2 and the problems on stderr."""
     assert main(['limits', '--params', str(CONFIG_DIR / 'gillespie_rwd.yaml'), '--mu', '0']) == 2
-    assert 'road.friction_coefficient = 0.0: must be in (0, 2]' in capsys.readouterr().err
+    assert 'road.friction_coefficient = 0.0: must be in [0.05, 2]' in capsys.readouterr().err
     assert main(['limits', '--params', str(tmp_path / 'none.yaml')]) == 2
     assert 'none.yaml' in capsys.readouterr().err
 

@@ -41,7 +41,7 @@ def test_table_mirrors_the_settings_dataclasses() -> None:
         assert spec.default == getattr(owner, name)
         if spec.kind is ParameterKind.DOUBLE and group == 'estimator.friction':
             assert spec.range is not None and isinstance(spec.default, float)
-            assert spec.range[0] <= spec.default <= spec.range[1]
+            assert spec.range.low <= spec.default <= spec.range.high
 
 
 def test_friction_settings_are_read_and_checked() -> None:

@@ -278,7 +278,8 @@ def test_file_problems_have_the_clis_words(ros: Ros, tmp_path: Path, old: str,
         assert node == ['vehicle.mass: unknown parameter; vehicle has: mass_kg, wheelbase_m, '
                         'cg_to_front_axle_m, cg_height_m, track_front_m, track_rear_m, '
                         'tire_radius_m, roll_stiffness_front_nm_per_rad, '
-                        'roll_stiffness_rear_nm_per_rad, wheel_inertia_kgm2, drag_area_m2']
+                        'roll_stiffness_rear_nm_per_rad, wheel_inertia_kgm2, drag_area_m2, '
+                        'pitch_frequency_hz, pitch_damping_ratio']
 
 
 def test_the_example_car_only_when_asked(ros: Ros) -> None:

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from tests.core.vehicles import gillespie_rwd
 from tract_estimator.core.estimate import Estimate
+from tract_estimator.core.friction import SETTING_RANGES, FrictionMode, FrictionSettings
 from tract_estimator.core.limits import LimitReason
 from tract_estimator.core.params import (
     CG_SHARE_OF_WHEELBASE,
@@ -77,10 +78,25 @@ def accepted_params(draw: st.DrawFn) -> TractionParams:
 
 
 @st.composite
+def accepted_friction(draw: st.DrawFn) -> FrictionSettings:
+    """Any friction-estimate tuning its ranges and relations accept, in either mode."""
+    values = {name: draw(st.floats(low, high)) for name, low, high in SETTING_RANGES}
+    # The peak-identification filter faster than the observer's; a peak slip above the least.
+    low = dict((name, bound) for name, bound, _high in SETTING_RANGES)
+    values['time_constant_s'] = max(values['time_constant_s'], 2 * low['time_constant_s'])
+    values['identification_time_constant_s'] = draw(st.floats(
+        low['identification_time_constant_s'], values['time_constant_s'], exclude_max=True))
+    values['peak_slip'] = max(values['peak_slip'], values['min_peak_slip'] + 0.01)
+    return FrictionSettings(mode=draw(st.sampled_from([*FrictionMode])), **values)
+
+
+@st.composite
 def accepted_settings(draw: st.DrawFn) -> EstimatorSettings:
-    """Any estimator settings within their ranges."""
-    return EstimatorSettings(**{name: _within(draw, allowed)
-                                for name, allowed in ESTIMATOR_RANGES.items()})
+    """Any estimator settings within their ranges, the friction estimate's included."""
+    settings = EstimatorSettings(friction=draw(accepted_friction()), **{
+        name: _within(draw, allowed) for name, allowed in ESTIMATOR_RANGES.items()})
+    assert settings.problems() == []
+    return settings
 
 
 def test_every_setting_and_parameter_has_a_range() -> None:
@@ -88,7 +104,10 @@ def test_every_setting_and_parameter_has_a_range() -> None:
     for dataclass_type, ranges in ((VehicleParams, VEHICLE_RANGES),
                                    (RoadParams, ROAD_RANGES),
                                    (EstimatorSettings, ESTIMATOR_RANGES)):
-        assert [item.name for item in fields(dataclass_type)] == list(ranges)
+        assert [item.name for item in fields(dataclass_type)
+                if item.name != 'friction'] == list(ranges)
+    assert [item.name for item in fields(FrictionSettings) if item.name != 'mode'] == [
+        name for name, _low, _high in SETTING_RANGES]
     numeric = [item.name for item in fields(DrivetrainParams)
                if item.name not in ('layout', 'front_axle', 'rear_axle', 'front_differential',
                                     'rear_differential')]
