@@ -137,6 +137,7 @@ class Soak:
         from rosgraph_msgs.msg import Clock
         from tract_estimator_msgs.msg import (
             EngineTorque,
+            FrictionEstimate,
             GearState,
             TorqueCap,
             TractionState,
@@ -163,6 +164,8 @@ class Soak:
                                           deep, raw=True),
             self.node.create_subscription(WheelLoads, 'wheel_loads', self._on_loads, deep,
                                           raw=True),
+            self.node.create_subscription(FrictionEstimate, 'friction_estimate',
+                                          self._on_friction, deep, raw=True),
             self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
                                           10),
         ]
@@ -173,7 +176,9 @@ class Soak:
                        for topic, type_name in (
                            ('torque_cap', 'tract_estimator_msgs/msg/TorqueCap'),
                            ('traction_state', 'tract_estimator_msgs/msg/TractionState'),
-                           ('wheel_loads', 'tract_estimator_msgs/msg/WheelLoads'))}
+                           ('wheel_loads', 'tract_estimator_msgs/msg/WheelLoads'),
+                           ('friction_estimate',
+                            'tract_estimator_msgs/msg/FrictionEstimate'))}
 
     # Outputs, unpacked from the raw CDR with the layouts of messages/ (the node publishes the
     # frame id it was given, so the layout is fixed; Fast DDS may pad the end, which unpack_from
@@ -209,6 +214,15 @@ class Soak:
             if self.tally.statuses.get(stamp_ns) == 0 and not all(
                     math.isfinite(value) for value in values):
                 self.tally.not_finite('wheel_loads', stamp_ns)
+
+    def _on_friction(self, data: bytes) -> None:
+        _, sec, nanosec, _, _, *values, _source = self.unpack['friction_estimate'](data)
+        stamp_ns = sec * 1_000_000_000 + nanosec
+        with self.tally.lock:
+            self.tally.outputs['friction_estimate'] += 1
+            if self.tally.statuses.get(stamp_ns) == 0 and not all(
+                    math.isfinite(value) for value in values):
+                self.tally.not_finite('friction_estimate', stamp_ns)
 
     def _on_diagnostics(self, array: Any) -> None:
         for status in array.status:
@@ -366,8 +380,9 @@ def report(tally: Tally, duration_s: float, rate_hz: float, warmup_s: float,
         f'outputs: {tally.outputs["traction_state"]} traction_state '
         f'({100.0 * tally.outputs["traction_state"] / max(1, sent):.2f} % of wheel_speeds), '
         f'{tally.outputs["torque_cap"]} torque_cap, {tally.outputs["wheel_loads"]} '
-        f'wheel_loads; status OK {tally.status_counts[0]}, STALE {tally.status_counts[1]}, '
-        f'INVALID {tally.status_counts[2]}',
+        f'wheel_loads, {tally.outputs["friction_estimate"]} friction_estimate; status OK '
+        f'{tally.status_counts[0]}, STALE {tally.status_counts[1]}, INVALID '
+        f'{tally.status_counts[2]}',
         f'faults injected: {sum(tally.faults.values())} '
         f'({", ".join(f"{name} {count}" for name, count in sorted(tally.faults.items()))})',
         f'parameter updates: {tally.updates["asked in range"]} in range, '

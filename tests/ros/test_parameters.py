@@ -21,7 +21,7 @@ from tract_estimator.config.parameter_schema import (
     ParameterSpec,
 )
 from tract_estimator.config.params_file import load_params
-from tract_estimator.core.friction import SETTING_RANGES, FrictionSettings
+from tract_estimator.core.friction import SETTING_RANGES, FrictionMode, FrictionSettings
 from tract_estimator.core.ranges import (
     DRIVETRAIN_RANGES,
     ESTIMATOR_RANGES,
@@ -292,13 +292,19 @@ def test_the_example_car_only_when_asked(ros: Ros) -> None:
 
 
 def test_the_startup_line_names_vehicle_layout_friction_and_source() -> None:
-    """One line: mass, layout with axle and differential, gears, mu, where it came from."""
+    """One line: mass, layout with axle and differential, gears, friction, where it came from."""
     line = startup_line('/car1/tract_estimator', load_params(RWD_CONFIG),
                         'config/gillespie_rwd.yaml and 1 -p override')
     assert line == (
         '/car1/tract_estimator: vehicle 1791.69 kg, rwd (rear solid axle, open differential), '
-        '5 gears, tire radius 0.3302 m; friction fixed at mu 0.62 (road.friction_coefficient); '
-        'parameters from config/gillespie_rwd.yaml and 1 -p override')
+        '5 gears, tire radius 0.3302 m; friction estimated online from prior mu 0.62 '
+        '(estimator.friction.mode online); parameters from config/gillespie_rwd.yaml and 1 -p '
+        'override')
+    fixed = startup_line('/x', load_params(RWD_CONFIG), 'a.yaml', friction_mode=FrictionMode.FIXED,
+                         example_keys=['vehicle.drag_area_m2'])
+    assert fixed.endswith('friction fixed at mu 0.62 (estimator.friction.mode fixed); parameters '
+                          'from a.yaml; the built-in example car (use_example_vehicle) for 1 keys '
+                          'not given')
     assert parameter_source(['x', '--ros-args', '--params-file', 'a.yaml', '-p', 'b:=1', '-p',
                              'c:=2']) == 'a.yaml and 2 -p overrides'
     assert parameter_source(['x']) == 'no parameter file'

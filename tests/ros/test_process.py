@@ -289,8 +289,9 @@ def test_the_startup_line_and_a_second_node_of_the_same_name(ros_domain_id: int)
     for process, output in zip(processes, outputs, strict=True):
         assert process.returncode == 0, output
         assert (f'/tract_estimator: vehicle 1791.69 kg, rwd (rear solid axle, open '
-                f'differential), 5 gears, tire radius 0.3302 m; friction fixed at mu 0.62 '
-                f'(road.friction_coefficient); parameters from {RWD_CONFIG}') in output
+                f'differential), 5 gears, tire radius 0.3302 m; friction estimated online from '
+                f'prior mu 0.62 (estimator.friction.mode online); parameters from '
+                f'{RWD_CONFIG}') in output
     warnings = [line for output in outputs for line in output.splitlines()
                 if 'another node named /tract_estimator is on the ROS graph' in line]
     assert warnings, outputs

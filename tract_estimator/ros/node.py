@@ -46,6 +46,7 @@ from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
 from tract_estimator import stop_signals
+from tract_estimator.core.friction import FrictionMode
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import Layout, TractionParams
 from tract_estimator.messages.outputs import OUTPUTS
@@ -158,9 +159,10 @@ class TractEstimatorNode(TypedNode):
         self._name_timer = self.create_timer(
             NAME_CHECK_PERIOD_S, self._guarded('name check', self._check_same_name),
             clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.get_logger().info(startup_line(self.get_fully_qualified_name(),
-                                            configuration.params, parameter_source,
-                                            example_keys=self._example_keys()))
+        self.get_logger().info(startup_line(
+            self.get_fully_qualified_name(), configuration.params, parameter_source,
+            friction_mode=configuration.settings.friction.mode,
+            example_keys=self._example_keys()))
 
     @property
     def estimator(self) -> Estimator:
@@ -318,6 +320,7 @@ def _axle_text(params: TractionParams, axle: str) -> str:
 
 
 def startup_line(node_name: str, params: TractionParams, source: str, *,
+                 friction_mode: FrictionMode = FrictionMode.ONLINE,
                  example_keys: Sequence[str] = ()) -> str:
     """The one line the node logs at start: vehicle, layout, friction and parameter source."""
     vehicle, drivetrain = params.vehicle, params.drivetrain
@@ -329,10 +332,13 @@ def startup_line(node_name: str, params: TractionParams, source: str, *,
         axles = _axle_text(params, 'rear' if layout is Layout.RWD else 'front')
     example = (f'; the built-in example car ({USE_EXAMPLE_VEHICLE.name}) for '
                f'{len(example_keys)} keys not given' if example_keys else '')
+    mu = params.road.friction_coefficient
+    friction = (f'friction estimated online from prior mu {mu:g} (estimator.friction.mode '
+                'online)' if friction_mode is FrictionMode.ONLINE else
+                f'friction fixed at mu {mu:g} (estimator.friction.mode fixed)')
     return (f'{node_name}: vehicle {vehicle.mass_kg:g} kg, {layout.value} ({axles}), '
-            f'{drivetrain.gear_count} gears, tire radius {vehicle.tire_radius_m:g} m; friction '
-            f'fixed at mu {params.road.friction_coefficient:g} (road.friction_coefficient); '
-            f'parameters from {source}{example}')
+            f'{drivetrain.gear_count} gears, tire radius {vehicle.tire_radius_m:g} m; '
+            f'{friction}; parameters from {source}{example}')
 
 
 def parameter_source(arguments: Sequence[str]) -> str:
