@@ -29,6 +29,7 @@ import sys
 import threading
 import time
 from collections import Counter, OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -108,7 +109,7 @@ def _slope_mb_per_h(samples: list[tuple[float, int]]) -> float:
     return numerator / denominator * 3600.0 if denominator else math.nan
 
 
-GOOD_UPDATES = (
+GOOD_UPDATES: tuple[tuple[str, Callable[[random.Random], float]], ...] = (
     ('road.friction_coefficient', lambda rng: rng.uniform(0.2, 1.2)),
     ('estimator.engine_torque_timeout_s', lambda rng: rng.uniform(0.2, 1.0)),
     ('estimator.fallback_torque_cap_nm', lambda rng: rng.uniform(0.0, 50.0)),
@@ -145,7 +146,7 @@ class Soak:
             WheelSpeeds,
         )
 
-        from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
+        from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
 
         self.tally, self.rng = tally, rng
         self.node = rclpy.create_node('soak_driver', namespace=NAMESPACE, context=context)

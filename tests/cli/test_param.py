@@ -9,14 +9,15 @@ from collections.abc import Iterator
 
 import pytest
 
-from tests.ros.harness import REPO_ROOT, RWD_CONFIG, Ros, unique_domain_id
+from tests.ros.harness import REPO_ROOT, RWD_CONFIG, Ros
 from tract_estimator.ros.node import TractEstimatorNode
 
 
 @pytest.fixture
-def running_node(monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[TractEstimatorNode, dict]]:
+def running_node(monkeypatch: pytest.MonkeyPatch, ros_domain_id: int
+                 ) -> Iterator[tuple[TractEstimatorNode, dict[str, str]]]:
     """The node in this process (LOCALHOST discovery), and the environment to reach it."""
-    domain = unique_domain_id()
+    domain = ros_domain_id
     monkeypatch.setenv('ROS_DOMAIN_ID', str(domain))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     ros = Ros(domain)
@@ -30,13 +31,13 @@ def running_node(monkeypatch: pytest.MonkeyPatch) -> Iterator[tuple[TractEstimat
         ros.close()
 
 
-def _tract_param(env: dict, *arguments: str) -> subprocess.CompletedProcess[str]:
+def _tract_param(env: dict[str, str], *arguments: str) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, '-m', 'tract_estimator.cli.main', 'param',
                            *arguments], capture_output=True, text=True, env=env, timeout=60,
                           check=False)
 
 
-def test_get_set_and_list(running_node: tuple[TractEstimatorNode, dict]) -> None:
+def test_get_set_and_list(running_node: tuple[TractEstimatorNode, dict[str, str]]) -> None:
     """`get` prints the value and type, `set` applies it live, `list` names every parameter."""
     node, env = running_node
     got = _tract_param(env, 'get', '/car1/tract_estimator', 'road.friction_coefficient')
@@ -59,7 +60,7 @@ def test_get_set_and_list(running_node: tuple[TractEstimatorNode, dict]) -> None
     ('use_example_vehicle', 'true', 'read-only'),
 ])
 def test_a_refused_value_exits_two_with_the_reason(
-        running_node: tuple[TractEstimatorNode, dict], name: str, value: str,
+        running_node: tuple[TractEstimatorNode, dict[str, str]], name: str, value: str,
         reason: str) -> None:
     """The node's reason is shown, the value is typed as -p types it, nothing changes."""
     node, env = running_node
@@ -70,7 +71,7 @@ def test_a_refused_value_exits_two_with_the_reason(
     assert node.estimator.params.vehicle.tire_radius_m == 0.3302
 
 
-def test_unknown_parameter_and_absent_node(running_node: tuple[TractEstimatorNode, dict]
+def test_unknown_parameter_and_absent_node(running_node: tuple[TractEstimatorNode, dict[str, str]]
                                            ) -> None:
     """An unknown name exits 2; a node that does not answer exits 1, each with one line."""
     _node, env = running_node

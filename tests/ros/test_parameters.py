@@ -155,7 +155,7 @@ def _call_set(probe: Probe, name: str, value: float) -> SetParametersResult:
     future = client.call_async(SetParameters.Request(
         parameters=[Parameter(name, value=value).to_parameter_msg()]))
     assert wait_until(future.done), f'no answer to setting {name} = {value!r}'
-    [result] = future.result().results
+    result: SetParametersResult = future.result().results[0]
     return result
 
 

@@ -34,7 +34,8 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.clock import Clock, ClockType
+from rclpy.clock import Clock
+from rclpy.clock_type import ClockType
 from rclpy.executors import (
     ExternalShutdownException,
     MultiThreadedExecutor,
@@ -46,6 +47,7 @@ from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
 from tract_estimator import stop_signals
+from tract_estimator.config.parameter_schema import PHYSICS_PARAMETERS
 from tract_estimator.core.friction import FrictionMode
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import Layout, TractionParams
@@ -62,7 +64,6 @@ from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.ros.parameters import (
     EXAMPLE_VEHICLE_HINT,
     NODE_PARAMETERS,
-    PHYSICS_PARAMETERS,
     USE_EXAMPLE_VEHICLE,
     ConfigurationError,
     NodeConfiguration,
