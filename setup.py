@@ -31,8 +31,8 @@ setup(
     extras_require={'test': ['pytest', 'hypothesis']},
     entry_points={
         'console_scripts': [
-            'tract = tract_estimator.entry_points:tract',
-            'tract_estimator_node = tract_estimator.entry_points:tract_estimator_node',
+            'tract = tract_estimator.cli.entry_points:tract',
+            'tract_estimator_node = tract_estimator.cli.entry_points:tract_estimator_node',
             'tract_can_bridge = tract_estimator.ros.can_bridge:main',
         ],
     },

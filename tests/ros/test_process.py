@@ -270,22 +270,37 @@ def test_stop_signals_at_random_early_times_exit_cleanly(ros_domain_id: int) -> 
     assert any('parameters from' in output for *_rest, output in outcomes)
 
 
-def test_the_startup_line_and_a_second_node_of_the_same_name(ros_domain_id: int) -> None:
+def test_the_startup_line_and_a_second_node_of_the_same_name(ros_domain_id: int,
+                                                              tmp_path: Path) -> None:
     """Each node logs its vehicle and source; the second of one name warns how to rename."""
-    domain = ros_domain_id
     command = [*_node_command(), '--ros-args', '--params-file', str(RWD_CONFIG)]
-    processes = []
+    logs = [tmp_path / 'first.log', tmp_path / 'second.log']
+    processes: list[subprocess.Popen[bytes]] = []
+
+    def text(index: int) -> str:
+        return logs[index].read_text(encoding='utf-8', errors='replace')
+
     try:
-        for _ in range(2):
-            processes.append(subprocess.Popen(
-                command, env=_environment(domain), cwd=REPO_ROOT, stdout=subprocess.PIPE,
-                stderr=subprocess.STDOUT, text=True))
-            time.sleep(0.3)
-        time.sleep(4.0)  # the nodes look for each other during their first 3 s
+        for index, log in enumerate(logs):
+            with log.open('wb') as sink:
+                processes.append(subprocess.Popen(command, env=_environment(ros_domain_id),
+                                                  cwd=REPO_ROOT, stdout=sink,
+                                                  stderr=subprocess.STDOUT))
+            # The second starts once the first runs; each looks during its first seconds.
+            deadline = time.monotonic() + PROCESS_TIMEOUT_S
+            while 'parameters from' not in text(index) and time.monotonic() < deadline:
+                assert processes[index].poll() is None, text(index)
+                time.sleep(0.05)
+        deadline = time.monotonic() + PROCESS_TIMEOUT_S
+        while (not any('another node named' in text(index) for index in range(2))
+               and time.monotonic() < deadline):
+            time.sleep(0.05)
     finally:
         for process in processes:
             process.send_signal(signal.SIGINT)
-        outputs = [process.communicate(timeout=PROCESS_TIMEOUT_S)[0] for process in processes]
+        for process in processes:
+            process.wait(timeout=PROCESS_TIMEOUT_S)
+    outputs = [text(index) for index in range(2)]
     for process, output in zip(processes, outputs, strict=True):
         assert process.returncode == 0, output
         assert (f'/tract_estimator: vehicle 1791.69 kg, rwd (rear solid axle, open '

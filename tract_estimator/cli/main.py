@@ -16,8 +16,8 @@ import os
 import sys
 from collections.abc import Sequence
 
-from tract_estimator import stop_signals
 from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
+from tract_estimator.ros import stop_signals
 
 SUBCOMMAND_MODULES = (
     'tract_estimator.cli.limits',

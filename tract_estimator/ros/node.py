@@ -16,7 +16,7 @@ vehicle and where its parameters came from.
 from __future__ import annotations
 
 if __name__ == '__main__':  # python -m tract_estimator.ros.node: stop signals before imports
-    from tract_estimator import stop_signals as _early_stop_signals
+    from tract_estimator.ros import stop_signals as _early_stop_signals
 
     _early_stop_signals.install('tract_estimator_node', 0)
 
@@ -46,12 +46,12 @@ from rclpy.utilities import ok, remove_ros_args, try_shutdown
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
-from tract_estimator import stop_signals
 from tract_estimator.config.parameter_schema import PHYSICS_PARAMETERS
 from tract_estimator.core.friction import FrictionMode
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import Layout, TractionParams
 from tract_estimator.messages.outputs import OUTPUTS
+from tract_estimator.ros import stop_signals
 from tract_estimator.ros.conversions import (
     OUTPUT_MESSAGE_TYPES,
     gear_sample,
@@ -90,8 +90,9 @@ ERROR_LOG_THROTTLE_S = 5.0
 NAME_CHECK_PERIOD_S = 0.5
 """How often the node looks for another node of its name on the graph at start-up [s]."""
 
-NAME_CHECKS = 6
-"""How many times it looks (discovery takes a moment), then stops looking."""
+NAME_CHECKS = 20
+"""How many times it looks (discovery takes a moment, seconds on a loaded machine), then stops
+looking: 10 s in all, at a cost of one graph query each."""
 
 _PARAMETER_NAMES = frozenset(spec.name for spec in NODE_PARAMETERS)
 

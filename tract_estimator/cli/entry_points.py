@@ -1,14 +1,14 @@
 """The console scripts ``tract`` and ``tract_estimator_node``: stop signals first, then imports.
 
-Each installs the stop-signal handling (:mod:`tract_estimator.stop_signals`) before importing
+Each installs the stop-signal handling (:mod:`tract_estimator.ros.stop_signals`) before importing
 the program, whose imports (rclpy, the messages, numpy) take most of a second: a SIGINT or
 SIGTERM meanwhile ends the process with one line, never a traceback or a death by signal.
 """
 
 from __future__ import annotations
 
-from tract_estimator import stop_signals
 from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.ros import stop_signals
 
 
 def tract() -> int:

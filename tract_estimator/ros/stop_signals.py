@@ -1,20 +1,21 @@
 """SIGINT and SIGTERM stop the ``tract`` command and the node cleanly, from their first moment.
 
-The process entry points (:mod:`tract_estimator.entry_points` for the console scripts, and the
-``python -m`` mains of ``tract_estimator.ros.node`` and ``tract_estimator.cli.main``) call
+The process entry points (:mod:`tract_estimator.cli.entry_points` for the console scripts, and
+the ``python -m`` mains of ``tract_estimator.ros.node`` and ``tract_estimator.cli.main``) call
 :func:`install` as their very first statement, before the imports that take most of a second
-(rclpy, the message packages, numpy). Until the program says it is running (:func:`running`) a
-stop signal ends the process at once with one line on standard error and the program's exit
-code: there is nothing to clean up while modules are still loading, and a KeyboardInterrupt
-raised inside an import would print a traceback. Once running, the first SIGINT or SIGTERM
-raises KeyboardInterrupt in the main thread, the same for both, which the program catches to
-shut down in order; further signals during that shutdown are ignored.
+(rclpy, the message packages, numpy). It lives in ``ros`` because the node needs it and the CLI
+sits above; it imports nothing but the standard library, and nothing of ROS.
+
+Until the program says it is running (:func:`running`) a stop signal ends the process at once
+with one line on standard error and the program's exit code: there is nothing to clean up while
+modules are still loading, and a KeyboardInterrupt raised inside an import would print a
+traceback. Once running, the first SIGINT or SIGTERM raises KeyboardInterrupt in the main
+thread, the same for both, which the program catches to shut down in order; further signals
+during that shutdown are ignored.
 
 rclpy installs its own handler on ``rclpy.init`` and calls the one it found, this one, after
 shutting its contexts down; so nothing here may call :func:`signal.signal` after ``rclpy.init``
 (that would replace rclpy's handler), which is why the phases are a state, not reinstalls.
-
-Only the standard library is imported here, so that installing costs nothing.
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ _handler: _StopHandler | None = None
 def install(prog: str, exit_code: int) -> None:
     """Make SIGINT and SIGTERM end the process with one line and ``exit_code``, from now on.
 
-    Called by the process entry points only (:mod:`tract_estimator.entry_points` and the
+    Called by the process entry points only (:mod:`tract_estimator.cli.entry_points` and the
     ``python -m`` mains), never on import, so that a test process keeps its own handlers. A
     later call acts as :func:`rename`.
     """
