@@ -100,8 +100,10 @@ def test_two_processes_at_the_limit_then_sigint(ros: Ros, monkeypatch: pytest.Mo
     assert abs(expected.margin) < 1e-9
 
     process = subprocess.Popen(
+        # Fixed mu: the probe holds the wheel speeds constant under torque, which the online
+        # estimate reads as grip beyond the prior (a lower bound) after a few samples.
         [*_node_command(), '--executor', executor, '--ros-args', '-r', f'__ns:={namespace}',
-         '--params-file', str(RWD_CONFIG)],
+         '--params-file', str(RWD_CONFIG), '-p', 'estimator.friction.mode:=fixed'],
         env=_environment(domain), cwd=REPO_ROOT, stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT, text=True)
     try:
