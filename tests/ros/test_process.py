@@ -267,9 +267,40 @@ def test_stop_signals_at_random_early_times_exit_cleanly(ros_domain_id: int) -> 
         assert 'Traceback' not in output and 'KeyboardInterrupt' not in output, outcomes[-1]
         stopped = [line for line in output.splitlines() if 'stopped by' in line]
         assert len(stopped) <= 1, outcomes[-1]
-    # Both phases were hit: stopped while importing or starting, and stopped while spinning.
+    # The early phase was hit: stopped while importing or starting. (How many random trials
+    # reach the spinning node depends on the machine's load; the next test stops a running one.)
     assert any('while starting' in output for *_rest, output in outcomes)
-    assert any('parameters from' in output for *_rest, output in outcomes)
+
+
+@pytest.mark.parametrize('stop', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_a_stop_signal_ends_a_running_node_cleanly(ros_domain_id: int,
+                                                   stop: signal.Signals) -> None:
+    """Once the node has logged its start-up line, SIGINT or SIGTERM: exit 0, no trace."""
+    process = subprocess.Popen(
+        [*_node_command(), '--ros-args', '--params-file', str(RWD_CONFIG)],
+        env=_environment(ros_domain_id), cwd=REPO_ROOT, stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT, text=True)
+    assert process.stdout is not None
+    lines: list[str] = []
+    deadline = time.monotonic() + PROCESS_TIMEOUT_S
+    while time.monotonic() < deadline:
+        line = process.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if 'parameters from' in line:
+            break
+    assert any('parameters from' in line for line in lines), ''.join(lines)
+    process.send_signal(stop)
+    try:
+        rest, _ = process.communicate(timeout=PROCESS_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        rest, _ = process.communicate()
+        pytest.fail(f'{stop.name}: no exit\n{rest}')
+    output = ''.join(lines) + rest
+    assert process.returncode == 0, output
+    assert 'Traceback' not in output and 'KeyboardInterrupt' not in output, output
 
 
 def test_the_startup_line_and_a_second_node_of_the_same_name(ros_domain_id: int,
