@@ -1,4 +1,4 @@
-"""BagWriter.write and BagReader.messages take shortcuts past mcap: same bytes, same order."""
+"""BagWriter and BagReader are our own MCAP code: the bytes and the order of mcap's, checked."""
 
 from __future__ import annotations
 
@@ -7,24 +7,58 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from mcap.writer import CompressionType, IndexType, Writer
 
-from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
+from tract_estimator.bag.mcap_bag import (
+    LIBRARY,
+    MESSAGE_ENCODING,
+    PROFILE,
+    SCHEMA_ENCODING,
+    BagReader,
+    BagWriter,
+    OfferedQos,
+    offered_qos_yaml,
+)
 from tract_estimator.messages.cdr import encode_wheel_quad
+from tract_estimator.messages.definitions import message_definition
 from tract_estimator.messages.topics import INPUT_TOPICS
 
 
-class _McapWriter(BagWriter):
-    """BagWriter writing each message through mcap's own ``Writer.add_message``."""
+class _McapReference:
+    """The same calls as BagWriter, written by mcap's own ``Writer`` (the reference)."""
+
+    def __init__(self, path: Path, *, chunk_size: int) -> None:
+        self._stream = path.open('wb')
+        self._writer = Writer(self._stream, chunk_size=chunk_size,
+                              compression=CompressionType.NONE, index_types=IndexType.ALL,
+                              enable_crcs=True)
+        self._writer.start(profile=PROFILE, library=LIBRARY)
+        self._schemas: dict[str, int] = {}
+
+    def add_topic(self, topic: str, type_name: str, *, qos: OfferedQos) -> int:
+        definition = message_definition(type_name)
+        if definition.type_name not in self._schemas:
+            self._schemas[definition.type_name] = self._writer.register_schema(
+                name=definition.type_name, encoding=SCHEMA_ENCODING,
+                data=definition.text.encode())
+        return self._writer.register_channel(
+            topic=topic, message_encoding=MESSAGE_ENCODING,
+            schema_id=self._schemas[definition.type_name],
+            metadata={'offered_qos_profiles': offered_qos_yaml(qos),
+                      'topic_type_hash': definition.type_hash})
 
     def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
               publish_time_ns: int | None = None) -> None:
         self._writer.add_message(channel_id=channel_id, log_time=log_time_ns, data=data,
                                  publish_time=log_time_ns if publish_time_ns is None
                                  else publish_time_ns)
-        self.message_count += 1
+
+    def finish(self) -> None:
+        self._writer.finish()
+        self._stream.close()
 
 
-def _write(writer: BagWriter, *, seed: int, count: int, shuffle: int) -> None:
+def _write(writer: BagWriter | _McapReference, *, seed: int, count: int, shuffle: int) -> None:
     rng = random.Random(seed)
     ids = [writer.add_topic(f'/{name}', type_name, qos=OfferedQos.SENSOR_DATA)
            for name, type_name in INPUT_TOPICS.items()]
@@ -37,11 +71,12 @@ def _write(writer: BagWriter, *, seed: int, count: int, shuffle: int) -> None:
 
 @pytest.mark.parametrize(('chunk_size', 'shuffle'), [(1024, 1), (1024, 400), (1 << 20, 50)])
 def test_write_matches_mcap_add_message(tmp_path: Path, chunk_size: int, shuffle: int) -> None:
-    """Same file, byte for byte, as mcap's add_message: in order, shuffled, one chunk or many."""
+    """Same file, byte for byte, as mcap's Writer: in order, shuffled, one chunk or many."""
     with BagWriter(tmp_path / 'fast.mcap', chunk_size=chunk_size) as fast:
         _write(fast, seed=3, count=3000, shuffle=shuffle)
-    with _McapWriter(tmp_path / 'mcap.mcap', chunk_size=chunk_size) as reference:
-        _write(reference, seed=3, count=3000, shuffle=shuffle)
+    reference = _McapReference(tmp_path / 'mcap.mcap', chunk_size=chunk_size)
+    _write(reference, seed=3, count=3000, shuffle=shuffle)
+    reference.finish()
     assert (tmp_path / 'fast.mcap').read_bytes() == (tmp_path / 'mcap.mcap').read_bytes()
 
 

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from mcap.reader import make_reader
 
-from tract_estimator.bag.errors import BagError
+from tract_estimator.bag.errors import BagError, OutputError
 from tract_estimator.bag.mcap_bag import (
     PROFILE,
     BagReader,
@@ -57,16 +57,40 @@ def test_written_bag_has_rosbag2_records(tmp_path: Path) -> None:
     assert 'best_effort' in written.metadata['offered_qos_profiles']
 
 
-def test_exception_inside_the_block_still_finishes_the_file(tmp_path: Path) -> None:
-    """Leaving the writer on an exception (or Ctrl-C) leaves a valid, indexed MCAP."""
+def test_exception_inside_the_block_leaves_no_file(tmp_path: Path) -> None:
+    """Leaving the writer on an exception (Ctrl-C too) writes nothing under the final name."""
     path = tmp_path / 'bag.mcap'
     with pytest.raises(KeyboardInterrupt), BagWriter(path) as writer:
         channel = writer.add_topic('/engine_torque', TORQUE, qos=OfferedQos.SENSOR_DATA)
         writer.write(channel, 1, encode_engine_torque(1, '', 1.0))
         raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_exception_leaves_an_existing_file_untouched(tmp_path: Path) -> None:
+    """A failed write does not touch an existing file of the same name."""
+    path = tmp_path / 'bag.mcap'
+    path.write_bytes(b'the old file')
+    with pytest.raises(RuntimeError), BagWriter(path) as writer:
+        channel = writer.add_topic('/engine_torque', TORQUE, qos=OfferedQos.SENSOR_DATA)
+        writer.write(channel, 1, encode_engine_torque(1, '', 1.0))
+        raise RuntimeError('failed half way')
+    assert path.read_bytes() == b'the old file'
+    assert [entry.name for entry in tmp_path.iterdir()] == ['bag.mcap']
+
+
+def test_bag_appears_only_when_finished(tmp_path: Path) -> None:
+    """While the writer is open only a hidden .partial file exists; finish renames it."""
+    path = tmp_path / 'bag.mcap'
+    with BagWriter(path) as writer:
+        channel = writer.add_topic('/engine_torque', TORQUE, qos=OfferedQos.SENSOR_DATA)
+        writer.write(channel, 1, encode_engine_torque(1, '', 1.0))
+        (partial,) = tmp_path.iterdir()
+        assert partial.name.startswith('.bag.mcap.') and partial.name.endswith('.partial')
+        assert not path.exists()
+    assert [entry.name for entry in tmp_path.iterdir()] == ['bag.mcap']
     with BagReader(path) as reader:
         assert reader.message_count == 1
-        assert [message.log_time_ns for message in reader.messages()] == [1]
 
 
 def test_reader_orders_by_log_time(tmp_path: Path) -> None:
@@ -82,10 +106,21 @@ def test_reader_orders_by_log_time(tmp_path: Path) -> None:
         assert decoded.torque_nm == 1.0
 
 
-def test_unwritable_output_is_a_bag_error(tmp_path: Path) -> None:
-    """An output in a missing directory is a BagError naming it."""
-    with pytest.raises(BagError, match='cannot write'):
-        BagWriter(tmp_path / 'missing' / 'bag.mcap')
+def test_missing_output_directories_are_created(tmp_path: Path) -> None:
+    """An output in a directory that does not exist yet creates it."""
+    path = tmp_path / 'new' / 'folder' / 'bag.mcap'
+    with BagWriter(path):
+        pass
+    with BagReader(path) as reader:
+        assert reader.message_count == 0
+
+
+def test_output_under_a_file_is_an_output_error(tmp_path: Path) -> None:
+    """An output whose directory would be an existing file is an OutputError naming it."""
+    (tmp_path / 'plain').write_text('a file')
+    with pytest.raises(OutputError, match='a file is in the way') as caught:
+        BagWriter(tmp_path / 'plain' / 'bag.mcap')
+    assert 'plain' in str(caught.value)
 
 
 def test_empty_directory_is_a_bag_error(tmp_path: Path) -> None:

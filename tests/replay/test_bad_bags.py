@@ -49,25 +49,42 @@ def test_not_an_mcap_is_a_bag_error(tmp_path: Path, params: TractionParams) -> N
     """A file that is not MCAP at all is reported as such."""
     path = tmp_path / 'notes.mcap'
     path.write_text('not a bag\n')
-    with pytest.raises(BagError, match='not a complete MCAP'):
+    with pytest.raises(BagError, match='not an MCAP file'):
         replay_offline(path, params, tmp_path / 'out.mcap')
 
 
-def test_truncated_bag_is_a_bag_error(input_bag: BagFactory, tmp_path: Path,
-                                      params: TractionParams) -> None:
-    """A bag cut short (no footer) suggests `mcap recover`; no output is created."""
+def test_bag_cut_before_its_first_chunk_is_a_bag_error(input_bag: BagFactory, tmp_path: Path,
+                                                      params: TractionParams) -> None:
+    """A bag cut short before any complete chunk says so; no output is created."""
     path = input_bag()
     data = path.read_bytes()
     path.write_bytes(data[:len(data) // 2])
-    with pytest.raises(BagError, match='mcap recover') as caught:
+    with pytest.raises(BagError, match='cut short') as caught:
         replay_offline(path, params, tmp_path / 'out.mcap')
     assert str(path) in str(caught.value)
-    assert not (tmp_path / 'out.mcap').exists()
+    assert list(tmp_path.iterdir()) == [path]
 
 
-def test_corrupt_chunk_leaves_a_valid_partial_output(input_bag: BagFactory, tmp_path: Path,
-                                                     params: TractionParams) -> None:
-    """Garbage inside a later chunk stops the replay with an error; the output stays valid."""
+def test_truncated_bag_replays_what_it_holds(input_bag: BagFactory, tmp_path: Path,
+                                            params: TractionParams,
+                                            caplog: pytest.LogCaptureFixture) -> None:
+    """A bag cut short (a killed recorder) replays its complete chunks, with one warning."""
+    path = input_bag(seconds=60.0)
+    with BagReader(path) as reader:
+        total = reader.message_count
+    assert total is not None
+    data = path.read_bytes()
+    path.write_bytes(data[:len(data) * 2 // 3])
+    summary = replay_offline(path, params, tmp_path / 'out.mcap')
+    assert 0 < summary.copied_messages < total
+    (warning,) = [record for record in caplog.records if record.levelname == 'WARNING']
+    assert str(path) in warning.getMessage() and 'linear scan' in warning.getMessage()
+    assert 'tract repair' in warning.getMessage()
+
+
+def test_corrupt_chunk_is_an_error_and_leaves_no_output(input_bag: BagFactory, tmp_path: Path,
+                                                        params: TractionParams) -> None:
+    """Garbage inside a later chunk stops the replay with an error; no output is left."""
     path = input_bag(seconds=60.0)
     data = bytearray(path.read_bytes())
     middle = len(data) // 2
@@ -76,12 +93,11 @@ def test_corrupt_chunk_leaves_a_valid_partial_output(input_bag: BagFactory, tmp_
     out = tmp_path / 'out.mcap'
     with pytest.raises(BagError, match=str(path)):
         replay_offline(path, params, out)
-    assert _message_count(out) > 0
+    assert sorted(entry.name for entry in tmp_path.iterdir()) == [path.name]
 
 
-def test_undecodable_message_is_a_bag_error(tmp_path: Path, params: TractionParams) -> None:
-    """A wheel_speeds message too short for its schema is named by topic and log time."""
-    path = tmp_path / 'short.mcap'
+def _short_wheel_speeds_bag(path: Path) -> Path:
+    """Torque, then a wheel_speeds message too short for its schema."""
     with BagWriter(path) as writer:
         ids = {name: writer.add_topic(f'/{name}', f'tract_estimator_msgs/msg/{kind}',
                                       qos=OfferedQos.SENSOR_DATA)
@@ -89,10 +105,28 @@ def test_undecodable_message_is_a_bag_error(tmp_path: Path, params: TractionPara
                                   ('wheel_speeds', 'WheelSpeeds'))}
         writer.write(ids['engine_torque'], 10, encode_engine_torque(10, '', 50.0))
         writer.write(ids['wheel_speeds'], 20, encode_wheel_quad(20, '', (1.0,) * 4)[:20])
+    return path
+
+
+def test_undecodable_message_is_a_bag_error(tmp_path: Path, params: TractionParams) -> None:
+    """A wheel_speeds message too short for its schema is named by topic and log time."""
+    path = _short_wheel_speeds_bag(tmp_path / 'short.mcap')
     out = tmp_path / 'out.mcap'
     with pytest.raises(BagError, match=r'/wheel_speeds.*log time 20 ns'):
         replay_offline(path, params, out)
-    assert _message_count(out) == 2  # both inputs copied through; no output set for the bad one
+    assert not out.exists()
+
+
+def test_failed_replay_leaves_an_existing_output_untouched(tmp_path: Path,
+                                                           params: TractionParams) -> None:
+    """A replay that fails part way does not touch an existing OUT."""
+    path = _short_wheel_speeds_bag(tmp_path / 'short.mcap')
+    out = tmp_path / 'out.mcap'
+    out.write_bytes(b'an earlier result')
+    with pytest.raises(BagError):
+        replay_offline(path, params, out)
+    assert out.read_bytes() == b'an earlier result'
+    assert sorted(entry.name for entry in tmp_path.iterdir()) == ['out.mcap', 'short.mcap']
 
 
 def test_bag_without_inputs_lists_its_topics(tmp_path: Path, params: TractionParams) -> None:
@@ -234,7 +268,7 @@ def test_cli_writes_csv_plot_and_json(tract: TractRunner, repo_root: Path,
 def test_sigint_leaves_a_valid_output(tract_command: list[str], tract_env: dict[str, str],
                                       input_bag: BagFactory, repo_root: Path,
                                       tmp_path: Path) -> None:
-    """Ctrl-C during a long replay exits 130 and leaves a valid MCAP of what was replayed."""
+    """Ctrl-C during a long replay exits 130 and renames the finished MCAP of what it did."""
     path = input_bag('long.mcap', seconds=400.0)
     out = tmp_path / 'out.mcap'
     process = subprocess.Popen(
@@ -242,8 +276,10 @@ def test_sigint_leaves_a_valid_output(tract_command: list[str], tract_env: dict[
          str(out)], cwd=repo_root, env=tract_env, stdout=subprocess.PIPE,
         stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60.0
-    while not (out.exists() and out.stat().st_size > 1_000_000):
+    while not any(partial.stat().st_size > 1_000_000
+                  for partial in tmp_path.glob('.out.mcap.*.partial')):
         assert process.poll() is None, process.communicate()
+        assert not out.exists()
         assert time.monotonic() < deadline
         time.sleep(0.02)
     process.send_signal(signal.SIGINT)
@@ -253,3 +289,4 @@ def test_sigint_leaves_a_valid_output(tract_command: list[str], tract_env: dict[
     total = _message_count(path)
     written = _message_count(out)
     assert 0 < written < total * 2
+    assert not list(tmp_path.glob('.*.partial'))

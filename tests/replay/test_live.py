@@ -189,7 +189,7 @@ def _processes_naming(text: str) -> list[int]:
 def test_ctrl_c_leaves_a_valid_bag_and_stops_the_node(tract_command: list[str],
                                                       live_env: dict[str, str],
                                                       tmp_path: Path) -> None:
-    """SIGINT mid-replay: exit 130, a readable MCAP of the steps done, and no node left."""
+    """SIGINT mid-replay: exit 130, a readable MCAP of the steps done renamed, no node left."""
     params = tmp_path / 'ctrl_c.yaml'  # a path of this test's own, to find its node by
     params.write_bytes((REPO / 'config' / 'default.yaml').read_bytes())
     out = tmp_path / 'out.mcap'
@@ -198,7 +198,8 @@ def test_ctrl_c_leaves_a_valid_bag_and_stops_the_node(tract_command: list[str],
          str(params), '--out', str(out), '--live'], cwd=REPO, env=live_env,
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60.0
-    while not out.exists():  # created once the node is connected
+    # The bag is written (under a temporary name) once the node is connected.
+    while not list(tmp_path.glob('.out.mcap.*.partial')):
         assert process.poll() is None, process.communicate()
         assert time.monotonic() < deadline
         time.sleep(0.02)
@@ -214,3 +215,4 @@ def test_ctrl_c_leaves_a_valid_bag_and_stops_the_node(tract_command: list[str],
     assert 0 < counts['wheel_loads'] < 2001
     assert counts['wheel_loads'] == counts['traction_state'] == counts['torque_cap']
     assert os.path.getsize(out) > 0
+    assert not list(tmp_path.glob('.*.partial'))

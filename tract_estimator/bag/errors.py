@@ -10,3 +10,10 @@ class BagError(ValueError):
     not decode, and message definitions missing from the installed interfaces. The message
     names the file (or type) and what is wrong with it.
     """
+
+
+class OutputError(BagError):
+    """An output file (bag, CSV, plot) that cannot be written, or that would overwrite an input.
+
+    A subclass of :class:`BagError`, so that whatever reports bag problems reports these too.
+    """

@@ -1,25 +1,29 @@
-"""rosbag2-compatible MCAP bags: a writer that always leaves a valid file, and a lenient reader.
+"""rosbag2-compatible MCAP bags: a writer that leaves a whole file or none, and a lenient reader.
 
 Written bags follow what rosbag2's MCAP storage plugin (Jazzy) writes: profile ``ros2``, one
 ``ros2msg`` schema per type holding the full definition text with its dependencies, ``cdr``
 messages, channel metadata ``offered_qos_profiles`` (QoS YAML, version 9 enum names) and
 ``topic_type_hash`` (RIHS01), uncompressed chunks with message indexes, and a summary with
 statistics, so ``mcap``, ``rosbags``, ``ros2 bag`` and Foxglove read them directly, without a
-``metadata.yaml``.
+``metadata.yaml``. The MCAP records are our own (:mod:`tract_estimator.bag.mcap_writer`), byte
+for byte what ``mcap.writer.Writer`` writes; the file appears under its name only when complete
+(:mod:`tract_estimator.bag.output`).
 
 The reader accepts any MCAP whose channels carry ``cdr`` messages with ``ros2msg`` schemas:
 rosbag2 recordings, and files from other tools such as ``mcap_ros2.writer.Writer`` that write no
-channel metadata. A rosbag2 directory (``metadata.yaml`` plus ``*.mcap``) is read as one bag.
+channel metadata, with chunks uncompressed or compressed with zstd or lz4. A file without a
+summary (a recording cut short) is read by a linear scan, with a warning on the
+``tract_estimator.bag`` logger. A rosbag2 directory (``metadata.yaml`` plus ``*.mcap``) is read
+as one bag.
 """
 
 from __future__ import annotations
 
 import heapq
-import itertools
+import logging
 import os
-import struct
 from collections.abc import Iterable, Iterator
-from contextlib import ExitStack
+from contextlib import ExitStack, suppress
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -27,19 +31,25 @@ from types import TracebackType
 from typing import IO, Any, Self
 
 import yaml
-from mcap.data_stream import ReadDataStream
-from mcap.exceptions import McapError
-from mcap.opcode import Opcode
-from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, ChunkIndex, Message, MessageIndex, Schema
-from mcap.stream_reader import breakup_chunk, get_chunk_data_stream
-from mcap.writer import CompressionType, IndexType, Writer
+from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from tract_estimator import __version__
 from tract_estimator.bag.errors import BagError
+from tract_estimator.bag.mcap_format import (
+    ChannelRecord,
+    McapFormatError,
+    NotMcapError,
+    SchemaRecord,
+)
+from tract_estimator.bag.mcap_reader import McapFile
+from tract_estimator.bag.mcap_writer import McapWriter
+from tract_estimator.bag.output import AtomicOutput, OutputSet
 from tract_estimator.messages.definitions import message_definition
 from tract_estimator.messages.errors import MessageDefinitionError
+
+LOGGER = logging.getLogger('tract_estimator.bag')
+"""Warnings about bags read in a degraded way (no summary: a linear scan)."""
 
 PROFILE = 'ros2'
 MESSAGE_ENCODING = 'cdr'
@@ -52,15 +62,6 @@ DEFAULT_CHUNK_SIZE = 256 * 1024
 
 _INFINITE_DURATION = {'sec': 9223372036, 'nsec': 854775807}
 """rmw's RMW_DURATION_INFINITE as rosbag2 serialises it."""
-
-_RECORD_HEAD = struct.Struct('<BQ')
-"""MCAP record prefix: opcode, content length [bytes]."""
-_MESSAGE_FIXED_SIZE = 22
-"""Message record fields before the data: channel id, sequence, log and publish time."""
-_MESSAGE_HEAD = struct.Struct('<BQHIQQ')
-"""A whole Message record up to its data."""
-_MESSAGE_FIELDS = struct.Struct('<HIQQ')
-
 
 class OfferedQos(StrEnum):
     """The publisher QoS a channel records, as rosbag2 sees it through discovery."""
@@ -127,42 +128,58 @@ class BagMessage:
     data: bytes = field(repr=False)
 
 
-class BagWriter:
-    """Writes a rosbag2-compatible MCAP file.
+class BagWriter(McapWriter):
+    """Writes a rosbag2-compatible MCAP file, which appears under its name only when complete.
 
-    Use as a context manager: the file is finished (indexes, summary, footer) on leaving the
-    block, whether by the end of the block, an exception or KeyboardInterrupt, so whatever was
-    written before stays a valid, readable MCAP.
+    Use as a context manager. Leaving the block normally finishes the file (indexes, summary,
+    footer) and renames it into place; leaving it on an exception (KeyboardInterrupt included)
+    removes what was written and leaves an existing file of that name untouched. A caller that
+    wants to keep what a stopped run wrote stops the loop and leaves the block normally (the
+    replay's ``should_stop`` does). OSError while writing (no space left ...) becomes an
+    :class:`~tract_estimator.bag.errors.OutputError` naming the file.
 
     Args:
-        path: Output file; its directory must exist.
+        path: Output file; its parent directories are created.
         chunk_size: Uncompressed chunk size [bytes]. Chunks are not compressed, so the bytes do
             not depend on a compressor version.
+        inputs: Input files and bag directories the output must not be or lie in (see
+            :func:`~tract_estimator.bag.output.check_output`).
+        output_set: Stage the file in this set instead: it is renamed into place when the set is
+            committed, with the run's other outputs.
+
+    Raises:
+        OutputError: The output is an input, or cannot be created.
     """
 
     def __init__(self, path: str | os.PathLike[str], *,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE) -> None:
-        """Open ``path`` for writing and write the MCAP header."""
+                 chunk_size: int = DEFAULT_CHUNK_SIZE,
+                 inputs: Iterable[str | os.PathLike[str]] = (),
+                 output_set: OutputSet | None = None) -> None:
+        """Check ``path``, open its temporary file and write the MCAP header."""
+        self._output = (output_set.stage(path) if output_set is not None
+                        else AtomicOutput(path, inputs=inputs))
+        self._staged = output_set is not None
         self.path = Path(path)
+        self._finished = False
         try:
-            self._stream: IO[bytes] = self.path.open('wb')
+            self._stream: IO[bytes] = self._output.temp_path.open('wb')
         except OSError as err:
-            raise BagError(f'{self.path}: cannot write: {err.strerror}') from err
-        self._writer = Writer(self._stream, chunk_size=chunk_size,
-                              compression=CompressionType.NONE, index_types=IndexType.ALL,
-                              enable_crcs=True)
-        self._writer.start(profile=PROFILE, library=LIBRARY)
-        self._chunk_size = chunk_size
-        # The per-message path of mcap's Writer (a Message record object, a RecordBuilder call
-        # per field) dominates long writes; :meth:`write` appends the same record bytes and
-        # index entries to the same chunk builder directly (mcap 1.6, pinned).
-        self._statistics = self._writer._Writer__statistics  # type: ignore[attr-defined]
-        self._chunk_builder = self._writer._Writer__chunk_builder  # type: ignore[attr-defined]
-        self._schemas: dict[tuple[str, str, bytes], int] = {}
+            self._output.discard()
+            raise self._output.error(err) from err
+        try:
+            super().__init__(self._stream, profile=PROFILE, library=LIBRARY,
+                             chunk_size=chunk_size)
+        except OSError as err:
+            self.abort()
+            raise self._output.error(err) from err
+        self._schema_ids: dict[tuple[str, str, bytes], int] = {}
         self._channels: dict[tuple[str, str, str, str, bytes], int] = {}
         self._topics: dict[str, int] = {}
-        self._finished = False
-        self.message_count = 0
+
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return self.statistics.message_count
 
     def __enter__(self) -> Self:
         """Return the writer."""
@@ -170,15 +187,19 @@ class BagWriter:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  traceback: TracebackType | None) -> None:
-        """Finish the file, also when leaving on an exception."""
-        self.finish()
+        """Finish and rename the file; after an exception, remove it instead."""
+        if exc is None:
+            self.finish()
+            return
+        self.abort()
+        if isinstance(exc, OSError):
+            raise self._output.error(exc) from exc
 
     def _schema_id(self, name: str, encoding: str, data: bytes) -> int:
         key = (name, encoding, data)
-        if key not in self._schemas:
-            self._schemas[key] = self._writer.register_schema(name=name, encoding=encoding,
-                                                              data=data)
-        return self._schemas[key]
+        if key not in self._schema_ids:
+            self._schema_ids[key] = self.register_schema(name, encoding, data)
+        return self._schema_ids[key]
 
     def add_topic(self, topic: str, type_name: str, *, qos: OfferedQos) -> int:
         """Add a channel for an installed message type; return its id.
@@ -210,59 +231,52 @@ class BagWriter:
         if channel.schema_encoding or channel.schema_data:
             schema_id = self._schema_id(channel.type_name, channel.schema_encoding,
                                         channel.schema_data)
-        channel_id = self._writer.register_channel(
-            topic=channel.topic, message_encoding=channel.message_encoding,
-            schema_id=schema_id, metadata=dict(channel.metadata))
+        channel_id = self.register_channel(channel.topic, channel.message_encoding, schema_id,
+                                           dict(channel.metadata))
         self._channels[channel.key] = channel_id
         self._topics[channel.topic] = channel_id
         return channel_id
 
-    def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
-              publish_time_ns: int | None = None) -> None:
-        """Write one message; ``publish_time_ns`` defaults to the log time (as rosbag2 does).
-
-        The bytes, message index and statistics are those of ``mcap.writer.Writer.add_message``
-        (sequence 0); ``tests/bag/test_bags.py`` compares the two.
-        """
-        publish = log_time_ns if publish_time_ns is None else publish_time_ns
-        statistics = self._statistics
-        if statistics.message_count == 0 or log_time_ns < statistics.message_start_time:
-            statistics.message_start_time = log_time_ns
-        if log_time_ns > statistics.message_end_time:
-            statistics.message_end_time = log_time_ns
-        statistics.channel_message_counts[channel_id] += 1
-        statistics.message_count += 1
-        builder = self._chunk_builder
-        if builder.num_messages == 0 or log_time_ns < builder.message_start_time:
-            builder.message_start_time = log_time_ns
-        if log_time_ns > builder.message_end_time:
-            builder.message_end_time = log_time_ns
-        index = builder.message_indices.get(channel_id)
-        if not index:
-            index = builder.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
-                                                                       records=[])
-        buffer = builder.record_writer._buffer
-        index.records.append((log_time_ns, buffer.tell()))
-        builder.num_messages += 1
-        buffer.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, _MESSAGE_FIXED_SIZE + len(data),
-                                        channel_id, 0, log_time_ns, publish))
-        buffer.write(data)
-        if buffer.tell() > self._chunk_size:
-            self._writer._Writer__maybe_finalize_chunk()  # type: ignore[attr-defined]
-        self.message_count += 1
-
     def finish(self) -> None:
-        """Write indexes, summary and footer and close the file; later calls do nothing."""
+        """Write indexes, summary and footer, close the file and rename it into place.
+
+        Staged in an :class:`~tract_estimator.bag.output.OutputSet`, the rename waits for the
+        set. Later calls do nothing.
+
+        Raises:
+            OutputError: The file could not be written (it is removed).
+        """
         if self._finished:
             return
         self._finished = True
         try:
-            self._writer.finish()
-        finally:
+            super().finish()
             self._stream.close()
+        except OSError as err:
+            self.abort()
+            raise self._output.error(err) from err
+        if not self._staged:
+            self._output.commit()
+
+    def abort(self) -> None:
+        """Stop writing and remove the file; the output's name is left as it was."""
+        self._finished = True
+        with suppress(OSError):
+            self._stream.close()
+        self._output.discard()
 
 
-def _bag_files(path: Path) -> list[Path]:
+def bag_files(path: str | os.PathLike[str]) -> list[Path]:
+    """The MCAP files of a bag: the file itself, or those of a rosbag2 directory.
+
+    A directory's files are the ``relative_file_paths`` of its ``metadata.yaml``, or, without
+    one, every ``*.mcap`` in it.
+
+    Raises:
+        BagError: The path is missing, the metadata is unreadable or not of mcap storage, or the
+            directory has no (or lists missing) ``.mcap`` files.
+    """
+    path = Path(path)
     if not path.exists():
         raise BagError(f'{path}: no such file or directory')
     if path.is_file():
@@ -273,10 +287,11 @@ def _bag_files(path: Path) -> list[Path]:
         try:
             document = yaml.safe_load(metadata_path.read_text(encoding='utf-8'))
             info = document['rosbag2_bagfile_information']
-            names = [str(name) for name in info.get('relative_file_paths', [])]
-        except (yaml.YAMLError, KeyError, TypeError, AttributeError) as err:
+            names = [str(name) for name in info.get('relative_file_paths') or []]
+            storage = info.get('storage_identifier', 'mcap')
+        except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError,
+                OSError) as err:
             raise BagError(f'{metadata_path}: not a rosbag2 metadata file: {err}') from err
-        storage = info.get('storage_identifier', 'mcap')
         if storage != 'mcap':
             raise BagError(f'{path}: storage {storage!r} is not supported, only mcap '
                            '(convert with `ros2 bag convert`)')
@@ -289,12 +304,16 @@ def _bag_files(path: Path) -> list[Path]:
     return files
 
 
-def _channel(schema: Schema | None, channel: Channel) -> BagChannel:
+def _channel(schema: SchemaRecord | None, channel: ChannelRecord) -> BagChannel:
     return BagChannel(topic=channel.topic, type_name=schema.name if schema else '',
                       message_encoding=channel.message_encoding,
                       schema_encoding=schema.encoding if schema else '',
-                      schema_data=bytes(schema.data) if schema else b'',
+                      schema_data=schema.data if schema else b'',
                       metadata=dict(channel.metadata))
+
+
+REPAIR_HINT = '`tract repair` rewrites a damaged or unfinished file from its readable records'
+"""What the errors and warnings of a damaged file suggest."""
 
 
 class _File:
@@ -307,110 +326,41 @@ class _File:
         except OSError as err:
             raise BagError(f'{path}: cannot read: {err.strerror}') from err
         try:
-            self.reader = SeekingReader(self.stream, validate_crcs=True)
-            summary = self.reader.get_summary()
-        except (McapError, ValueError, EOFError, OSError, KeyError, struct.error,
-                OverflowError) as err:
-            raise BagError(
-                f'{path}: not a complete MCAP file ({err or type(err).__name__}); if it is a '
-                'recording cut short, `mcap recover` can rebuild it') from err
-        if summary is None:
-            raise BagError(f'{path}: an MCAP file without a summary section (no index); '
-                           '`mcap recover` can add one')
-        self.channels = {channel_id: _channel(summary.schemas.get(channel.schema_id), channel)
-                         for channel_id, channel in summary.channels.items()}
-        self.message_count = summary.statistics.message_count if summary.statistics else None
-
-        self._summary = summary
+            self.mcap = McapFile(self.stream, str(path))
+        except NotMcapError as err:
+            raise BagError(str(err)) from err
+        except McapFormatError as err:
+            raise BagError(f'{err} ({REPAIR_HINT})') from err
+        except OSError as err:
+            raise BagError(f'{path}: cannot read: {err.strerror}') from err
+        note = self.mcap.scan_note
+        if note is not None:
+            if not self.mcap.channels:
+                raise BagError(f'{path}: {note}, and no complete record defines a channel: '
+                               'nothing to read (the recording was cut short before its first '
+                               'chunk)')
+            LOGGER.warning('%s: %s (%s)', path, note, REPAIR_HINT)
+        schemas = self.mcap.schemas
+        self.channels = {channel_id: _channel(schemas.get(channel.schema_id), channel)
+                         for channel_id, channel in self.mcap.channels.items()}
+        self.message_count = self.mcap.message_count
 
     def messages(self, topics: set[str] | None) -> Iterator[BagMessage]:
-        try:
-            chunks = self._chunks_in_order(topics)
-            if chunks is None:
-                yield from self._messages_through_mcap(topics)
-                return
-            for chunk_index in chunks:
-                yield from self._chunk_messages(chunk_index, topics)
-        except (McapError, ValueError, EOFError, OSError, KeyError, struct.error,
-                OverflowError) as err:
-            raise BagError(f'{self.path}: corrupt data after the messages read so far '
-                           f'({err or type(err).__name__})') from err
-
-    def _chunks_in_order(self, topics: set[str] | None) -> list[ChunkIndex] | None:
-        """The chunks to read, when reading them one after the other gives log-time order.
-
-        That is when no two chunks overlap in log time (a shared boundary time is fine if the
-        earlier chunk also comes first in the file: mcap breaks ties by file position), as in
-        every bag written in time order. Otherwise None: mcap's reader merges the messages.
-        Chunks mcap would skip for ``topics`` (by their message indexes) are skipped too.
-        """
-        summary = self._summary
-        if not summary.chunk_indexes:
-            return None
-        chunks = sorted(summary.chunk_indexes,
-                        key=lambda index: (index.message_start_time, index.chunk_start_offset))
-        for earlier, later in itertools.pairwise(chunks):
-            if earlier.message_end_time > later.message_start_time or (
-                    earlier.message_end_time == later.message_start_time
-                    and earlier.chunk_start_offset > later.chunk_start_offset):
-                return None
-        if topics is None:
-            return chunks
-        return [index for index in chunks if not index.message_index_offsets or any(
-            summary.channels[channel_id].topic in topics
-            for channel_id in index.message_index_offsets)]
-
-    def _chunk_messages(self, chunk_index: ChunkIndex,
-                        topics: set[str] | None) -> list[BagMessage]:
-        """One chunk's messages in log-time order (file order among equal times), as mcap.
-
-        The whole chunk is read and checked (CRC) before any of its messages is returned, as
-        mcap's reader does; records are parsed with precompiled structs.
-        """
-        self.stream.seek(chunk_index.chunk_start_offset + _RECORD_HEAD.size)
-        chunk = Chunk.read(ReadDataStream(self.stream))
-        stream, size = get_chunk_data_stream(chunk, validate_crc=True)
-        data = stream.read(size)
         channels = self.channels
-        messages: list[BagMessage] = []
-        position, end = 0, len(data)
-        while position < end:
-            opcode, length = _RECORD_HEAD.unpack_from(data, position)
-            position += _RECORD_HEAD.size
-            if opcode == Opcode.MESSAGE:
-                if length < _MESSAGE_FIXED_SIZE or position + length > end:
-                    return self._records_through_mcap(chunk, topics)
-                channel_id, _, log_time, publish_time = _MESSAGE_FIELDS.unpack_from(
-                    data, position)
-                channel = channels[channel_id]  # KeyError (corrupt) as mcap's reader
-                if topics is None or channel.topic in topics:
-                    messages.append(BagMessage(
-                        channel=channel, log_time_ns=log_time, publish_time_ns=publish_time,
-                        data=data[position + _MESSAGE_FIXED_SIZE:position + length]))
-            position += length
-        if any(earlier.log_time_ns > later.log_time_ns
-               for earlier, later in itertools.pairwise(messages)):
-            messages.sort(key=lambda message: message.log_time_ns)
-        return messages
-
-    def _records_through_mcap(self, chunk: Chunk, topics: set[str] | None) -> list[BagMessage]:
-        """A chunk with an odd record (too short, or past the end) read as mcap reads it."""
-        messages = [BagMessage(channel=self.channels[record.channel_id],
-                               log_time_ns=record.log_time, publish_time_ns=record.publish_time,
-                               data=bytes(record.data))
-                    for record in breakup_chunk(chunk, validate_crc=True)
-                    if isinstance(record, Message)]
-        messages = [message for message in messages
-                    if topics is None or message.channel.topic in topics]
-        messages.sort(key=lambda message: message.log_time_ns)
-        return messages
-
-    def _messages_through_mcap(self, topics: set[str] | None) -> Iterator[BagMessage]:
-        for schema, channel, message in self.reader.iter_messages(
-                topics=sorted(topics) if topics is not None else None, log_time_order=True):
-            bag_channel = self.channels.get(channel.id) or _channel(schema, channel)
-            yield BagMessage(channel=bag_channel, log_time_ns=message.log_time,
-                             publish_time_ns=message.publish_time, data=bytes(message.data))
+        ids = None if topics is None else {channel_id for channel_id, channel
+                                           in channels.items() if channel.topic in topics}
+        try:
+            for log_time, channel_id, _, publish_time, data in self.mcap.messages(ids):
+                channel = channels.get(channel_id)
+                if channel is None:
+                    raise BagError(f'{self.path}: a message at log time {log_time} ns is on '
+                                   f'channel {channel_id}, which the file does not define')
+                yield BagMessage(channel=channel, log_time_ns=log_time,
+                                 publish_time_ns=publish_time, data=data)
+        except McapFormatError as err:
+            raise BagError(f'{err} (after the messages read so far; {REPAIR_HINT})') from err
+        except OSError as err:
+            raise BagError(f'{self.path}: cannot read: {err.strerror}') from err
 
 
 class BagReader:
@@ -422,7 +372,8 @@ class BagReader:
         path: An ``.mcap`` file or a rosbag2 bag directory.
 
     Raises:
-        BagError: The path is missing, or a file is not a complete MCAP.
+        BagError: The path is missing, or a file is not MCAP or has a damaged summary. A file
+            without a summary is read by a linear scan, with a warning on :data:`LOGGER`.
     """
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
@@ -430,7 +381,8 @@ class BagReader:
         self.path = Path(path)
         self._stack = ExitStack()
         try:
-            self._files = [_File(file, self._stack) for file in _bag_files(self.path)]
+            self.files = bag_files(self.path)
+            self._files = [_File(file, self._stack) for file in self.files]
         except BaseException:
             self._stack.close()
             raise
@@ -452,7 +404,7 @@ class BagReader:
 
     @property
     def channels(self) -> list[BagChannel]:
-        """Every channel listed in the files' summaries, in file and id order, deduplicated."""
+        """Every channel of the files, in file and id order, deduplicated."""
         seen: dict[tuple[str, str, str, str, bytes], BagChannel] = {}
         for file in self._files:
             for channel_id in sorted(file.channels):
@@ -474,7 +426,7 @@ class BagReader:
         """The messages (of ``topics`` only, when given) in log-time order.
 
         Raises:
-            BagError: A file turns out corrupt while reading it.
+            BagError: A file turns out damaged while reading it.
         """
         wanted = set(topics) if topics is not None else None
         streams = [file.messages(wanted) for file in self._files]
@@ -487,8 +439,8 @@ class BagReader:
         """Decode a message with its channel's ``ros2msg`` schema (via ``mcap_ros2``).
 
         Raises:
-            BagError: The channel is not CDR with a ``ros2msg`` schema, or the bytes do not
-                match the schema.
+            BagError: The channel is not CDR with a ``ros2msg`` schema, the schema does not
+                parse, or the bytes do not match the schema.
         """
         channel = message.channel
         key = (channel.type_name, channel.schema_encoding, channel.schema_data)
@@ -504,18 +456,19 @@ class BagReader:
                             encoding=channel.schema_encoding, data=channel.schema_data)
             try:
                 decoder = self._factory.decoder_for(channel.message_encoding, schema)
-            except (McapError, ValueError, KeyError, IndexError) as err:
+            # A damaged schema makes mcap_ros2's parser raise what its internals meet first
+            # (NameError, InvalidResourceName, lark errors, ...): untrusted input, one message.
+            except Exception as err:
                 raise BagError(f'{self.path}: topic {channel.topic}: cannot parse the schema '
-                               f'of {channel.type_name}: {err}') from err
+                               f'of {channel.type_name!r}: {err or type(err).__name__}') from err
             if decoder is None:
                 raise BagError(f'{self.path}: topic {channel.topic}: no decoder for '
                                f'{channel.type_name}')
             self._decoders[key] = decoder
         try:
             return decoder(message.data)
-        except (McapError, ValueError, KeyError, IndexError, EOFError, AssertionError,
-                struct.error) as err:
+        # Likewise for bytes that do not fit the schema (struct.error, EOFError, ...).
+        except Exception as err:
             raise BagError(f'{self.path}: topic {channel.topic}: message at log time '
                            f'{message.log_time_ns} ns does not decode as {channel.type_name}: '
                            f'{err or type(err).__name__}') from err
-

@@ -14,6 +14,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
+from tract_estimator.bag.errors import BagError, OutputError
+from tract_estimator.bag.output import OutputSet
 from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.config.errors import ParameterFileError
@@ -64,8 +66,29 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     parser.set_defaults(handler=run)
 
 
+PLOT_TYPES = ('.png', '.pdf', '.svg', '.jpg', '.jpeg', '.tif', '.tiff', '.webp', '.eps', '.ps')
+"""Image types ``--plot`` writes (matplotlib's Agg back end), by file name ending."""
+
+
+def _check_outputs(arguments: argparse.Namespace, output_set: OutputSet) -> None:
+    """Refuse or prepare every output before the replay starts (directories are created)."""
+    output_set.check(arguments.out)
+    if arguments.plot is not None:
+        if arguments.plot.suffix.lower() not in PLOT_TYPES:
+            raise OutputError(f'{arguments.plot}: --plot writes an image; name it .png, .pdf '
+                              'or .svg (also: ' + ', '.join(PLOT_TYPES[3:]) + ')')
+        output_set.check(arguments.plot)
+    if arguments.csv is not None:
+        output_set.check_directory(arguments.csv)
+
+
 def run(arguments: argparse.Namespace) -> int:
-    """Run the replay; the exit code of :mod:`~tract_estimator.cli.exit_codes`."""
+    """Run the replay; the exit code of :mod:`~tract_estimator.cli.exit_codes`.
+
+    OUT, the CSV files and the plot are renamed into place together once all are written: a
+    run that fails leaves none of them (and existing files of those names untouched). A run
+    stopped by SIGINT or SIGTERM finishes them with what was replayed so far.
+    """
     try:
         params = load_params(arguments.params)
         estimator_settings = load_settings(arguments.params)
@@ -87,43 +110,54 @@ def run(arguments: argparse.Namespace) -> int:
     live_text = ''
     live_dict: dict[str, Any] | None = None
     node_exit_code: int | None = 0
-    # SIGTERM too, so that `kill` or `timeout` also finish OUT and stop a --live node.
+    # SIGTERM too, so that `kill` or `timeout` also finish OUT and stop a --live node. Kept
+    # until the outputs are renamed, so that a signal during the CSV or plot stops nothing
+    # half way.
     previous = signal.signal(signal.SIGINT, request_stop)
     previous_term = signal.signal(signal.SIGTERM, request_stop)
     try:
-        if arguments.live:
-            # rclpy loads only here: an offline replay needs no ROS.
-            from tract_estimator.replay.live import LiveSettings, replay_live
+        with OutputSet(inputs=(arguments.bag, arguments.params)) as output_set:
+            _check_outputs(arguments, output_set)
+            if arguments.live:
+                # rclpy loads only here: an offline replay needs no ROS.
+                from tract_estimator.replay.live import LiveSettings, replay_live
 
-            result = replay_live(
-                arguments.bag, arguments.params, arguments.out,
-                settings=LiveSettings(namespace=arguments.namespace,
-                                      response_timeout_s=arguments.timeout,
-                                      record_diagnostics=arguments.diagnostics),
-                log=log, progress=progress, should_stop=lambda: stop_requested)
-            summary: ReplaySummary = result.summary
-            live_text, live_dict = result.live_text(), result.live_dict()
-            node_exit_code = result.node_exit_code
-        else:
-            summary = replay_offline(
-                arguments.bag, params, arguments.out,
-                settings=ReplaySettings(estimator=estimator_settings,
-                                        namespace=arguments.namespace),
-                log=log, progress=progress, should_stop=lambda: stop_requested)
+                result = replay_live(
+                    arguments.bag, arguments.params, arguments.out,
+                    settings=LiveSettings(namespace=arguments.namespace,
+                                          response_timeout_s=arguments.timeout,
+                                          record_diagnostics=arguments.diagnostics),
+                    log=log, progress=progress, should_stop=lambda: stop_requested,
+                    output_set=output_set)
+                summary: ReplaySummary = result.summary
+                live_text, live_dict = result.live_text(), result.live_dict()
+                node_exit_code = result.node_exit_code
+            else:
+                summary = replay_offline(
+                    arguments.bag, params, arguments.out,
+                    settings=ReplaySettings(estimator=estimator_settings,
+                                            namespace=arguments.namespace),
+                    log=log, progress=progress, should_stop=lambda: stop_requested,
+                    output_set=output_set)
+            progress.close()
+            if log is not None and arguments.csv is not None:
+                log.write_csv(arguments.csv, output_set=output_set)
+            if log is not None and arguments.plot is not None:
+                from tract_estimator.replay.plot import plot_replay  # matplotlib loads slowly
+
+                plot_replay(log, arguments.plot, title=str(arguments.bag),
+                            output_set=output_set)
     except HANDLED_ERRORS as err:
         progress.close()
-        print(f'tract replay: {err}', file=sys.stderr)
+        message = str(err)
+        if isinstance(err, BagError) and not isinstance(err, OutputError) and (
+                str(arguments.bag) not in message):
+            message = f'{arguments.bag}: {message}'  # e.g. a message's error, by topic only
+        print(f'tract replay: {message}', file=sys.stderr)
         return exit_code(err)
     finally:
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, previous_term)
-    progress.close()
-    if log is not None and arguments.csv is not None:
-        log.write_csv(arguments.csv)
-    if log is not None and arguments.plot is not None:
-        from tract_estimator.replay.plot import plot_replay  # matplotlib loads slowly: only here
-
-        plot_replay(log, arguments.plot, title=str(arguments.bag))
     if arguments.json:
         document = summary.as_dict()
         if live_dict is not None:

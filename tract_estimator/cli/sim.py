@@ -62,7 +62,6 @@ def run(arguments: argparse.Namespace) -> int:
     if not chosen:
         print('tract sim: name scenarios, or give --all (see --list)', file=sys.stderr)
         return ExitCode.BAD_INPUT
-    arguments.out_dir.mkdir(parents=True, exist_ok=True)
     for item in chosen:
         out = arguments.out_dir / f'{item.name}.mcap'
         progress = ProgressBar(f'sim {item.name}')

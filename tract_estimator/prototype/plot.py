@@ -8,6 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tract_estimator.bag.output import atomic_output
 from tract_estimator.prototype.metrics import driven_slip
 
 if TYPE_CHECKING:
@@ -18,7 +19,7 @@ _SLIP_AXIS_MAX = 0.5
 
 
 def plot_run(run: ClosedLoopRun, path: str | Path, *, target_slip: float) -> Path:
-    """Draw ``run`` into the PNG ``path`` and return it."""
+    """Draw ``run`` into the PNG ``path`` and return it; the file appears only when complete."""
     import matplotlib  # here, not at the top: only plots need it and it is slow to load
 
     matplotlib.use('Agg')
@@ -68,6 +69,9 @@ def plot_run(run: ClosedLoopRun, path: str | Path, *, target_slip: float) -> Pat
     figure.suptitle(f'{run.scenario.name}, controller {run.controller} (estimator {mode})')
     figure.tight_layout()
     target = Path(path)
-    figure.savefig(target, dpi=100)
-    plt.close(figure)
+    try:
+        with atomic_output(target) as temp:
+            figure.savefig(temp, dpi=100, format=target.suffix.lstrip('.') or 'png')
+    finally:
+        plt.close(figure)
     return target

@@ -142,8 +142,7 @@ def prototype_run(scenario: PrototypeScenario, configuration: PrototypeConfigura
     metrics = launch_metrics(run, target_slip=configuration.controller.target_slip)
     bag = png = None
     if out_dir is not None:
-        folder = Path(out_dir)
-        folder.mkdir(parents=True, exist_ok=True)
+        folder = Path(out_dir)  # created by the writers, as each output is checked
         stem = file_stem(scenario, label)
         bag = write_run_bag(run, folder / f'{stem}.mcap')
         if plot:

@@ -16,6 +16,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+from tract_estimator.bag.output import atomic_output
 from tract_estimator.replay.summary import ReplaySummary
 
 TOLERANCES: dict[str, float] = {
@@ -44,8 +45,12 @@ def expectation(summary: ReplaySummary, *, scenario: str, params: str) -> dict[s
 
 
 def write_expectation(path: str | Path, content: dict[str, Any]) -> None:
-    """Write an expected file (sorted keys, so regenerating unchanged numbers changes nothing)."""
-    Path(path).write_text(json.dumps(content, indent=2, sort_keys=True) + '\n', encoding='utf-8')
+    """Write an expected file (sorted keys, so regenerating unchanged numbers changes nothing).
+
+    The file appears only when complete (:func:`~tract_estimator.bag.output.atomic_output`).
+    """
+    with atomic_output(path) as temp:
+        temp.write_text(json.dumps(content, indent=2, sort_keys=True) + '\n', encoding='utf-8')
 
 
 def read_expectation(path: str | Path) -> dict[str, Any]:

@@ -24,8 +24,8 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
+from tract_estimator.bag.output import OutputSet, check_output
 from tract_estimator.messages.layouts import header_stamp_ns
 from tract_estimator.messages.topics import topic_name
 from tract_estimator.player.errors import LiveRunError
@@ -87,13 +87,15 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
                 env: Mapping[str, str] | None = None,
                 log: ReplayLog | None = None,
                 progress: Callable[[float], None] | None = None,
-                should_stop: Callable[[], bool] | None = None) -> LiveReplaySummary:
+                should_stop: Callable[[], bool] | None = None,
+                output_set: OutputSet | None = None) -> LiveReplaySummary:
     """Play ``bag_path`` through the node process and record its outputs into ``out_path``.
 
     Args:
         bag_path: An MCAP file or rosbag2 directory with the three inputs.
         params_file: The node's ROS parameter file (``--params-file``).
-        out_path: The MCAP file to write; its parent directories are created.
+        out_path: The MCAP file to write; its parent directories are created. It must not be
+            a file of the input bag or the parameter file, nor lie in an input bag directory.
         settings: The namespace of the inputs to replay (None to accept the only one in the
             bag), timeouts, diagnostics and the node's options.
         env: Environment of the node process (``os.environ`` when None). Nothing is forced:
@@ -104,7 +106,10 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
             The ``torque_cap`` table's torque and gear are the latest ones sent to the node.
         progress: Called with the fraction of messages done, now and then.
         should_stop: Polled before each message and while waiting; when it returns True the
-            replay stops, the output is finished and the summary says ``interrupted``.
+            replay stops, the output is finished and renamed into place, and the summary says
+            ``interrupted``.
+        output_set: Stage ``out_path`` in this set (renamed into place when the caller commits
+            it) instead of renaming it when the replay ends.
 
     Returns:
         The summary of the run, with the node's exit code.
@@ -114,13 +119,14 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
         NodeRefusedError: The node exited at start-up refusing its parameter file (its output
             says why).
         LiveRunError: The node could not start or match the topics in time, or stopped
-            answering or exited during the replay; ``out_path`` is then a valid MCAP of
-            everything before.
+            answering or exited during the replay. As after any error, ``out_path`` is not
+            written (an existing file is left untouched).
+        OutputError: ``out_path`` is (or lies in) the input or the parameter file, or cannot
+            be written.
     """
     settings = settings or LiveSettings()
     bag, out = Path(bag_path), Path(out_path)
-    if out.exists() and bag.exists() and out.resolve() == bag.resolve():
-        raise BagError(f'{out}: the output would overwrite the input bag')
+    check_output(out, inputs=(bag, params_file))
     stop = should_stop or (lambda: False)
     started = time.monotonic()
     with BagReader(bag) as reader:
@@ -134,8 +140,7 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
                                 env=env, should_stop=stop, node_name='tract_replay_player')
         with player:
             run = _ReplayLoop(reader, player, summary, log, stop)
-            out.parent.mkdir(parents=True, exist_ok=True)
-            with BagWriter(out) as writer:
+            with BagWriter(out, inputs=(bag, params_file), output_set=output_set) as writer:
                 run.play(writer, inputs, truth, outputs, progress)
     result = summary.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
                              interrupted=run.interrupted)

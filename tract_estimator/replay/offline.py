@@ -25,6 +25,7 @@ from pathlib import Path
 
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import BagChannel, BagMessage, BagReader, BagWriter, OfferedQos
+from tract_estimator.bag.output import OutputSet, check_output
 from tract_estimator.core.params import TractionParams
 from tract_estimator.messages.cdr import Value, decode
 from tract_estimator.messages.layouts import (
@@ -145,31 +146,36 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
                    settings: ReplaySettings | None = None,
                    log: ReplayLog | None = None,
                    progress: Callable[[float], None] | None = None,
-                   should_stop: Callable[[], bool] | None = None) -> ReplaySummary:
+                   should_stop: Callable[[], bool] | None = None,
+                   output_set: OutputSet | None = None) -> ReplaySummary:
     """Replay ``bag_path`` through the estimator and write inputs plus outputs to ``out_path``.
 
     Args:
         bag_path: An MCAP file or rosbag2 directory with the three inputs.
         params: Vehicle parameters the estimator believes (the node's parameter file).
-        out_path: The MCAP file to write; its parent directories are created.
+        out_path: The MCAP file to write; its parent directories are created. It must not be
+            a file of the input bag, nor lie in an input bag directory.
         settings: Estimator settings and namespace choice.
         log: Filled with every input, output and truth sample (for CSV and plots) if given.
         progress: Called with the fraction of messages done, now and then.
         should_stop: Polled before each message; when it returns True the replay stops, the
-            output is finished, and the summary says ``interrupted``.
+            output is finished and renamed into place, and the summary says ``interrupted``.
+        output_set: Stage ``out_path`` in this set (renamed into place when the caller commits
+            it, with the run's other outputs) instead of renaming it when the replay ends.
 
     Returns:
         The summary of the run.
 
     Raises:
-        BagError: The bag is missing, not a complete MCAP, lacks the inputs, or a message does
-            not decode. Input problems are found before ``out_path`` is created; a problem met
-            part way leaves ``out_path`` a valid MCAP of everything before it.
+        BagError: The bag is missing, not MCAP, lacks the inputs, or a message does not decode.
+            ``out_path`` appears only when the replay completes (or is stopped by
+            ``should_stop``): after an error, or an exception such as KeyboardInterrupt, there
+            is none, and an existing file of that name is left untouched.
+        OutputError: ``out_path`` is (or lies in) the input, or cannot be written.
     """
     settings = settings or ReplaySettings()
     bag, out = Path(bag_path), Path(out_path)
-    if out.exists() and bag.exists() and out.resolve() == bag.resolve():
-        raise BagError(f'{out}: the output would overwrite the input bag')
+    check_output(out, inputs=(bag,))
     with BagReader(bag) as reader:
         topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
         summary = SummaryAccumulator(compare_truth='truth/wheel_loads' in topics.truth)
@@ -178,8 +184,7 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
         outputs = {output.topic: topic_name(topics.namespace, output.topic) for output in OUTPUTS}
         layouts = {channel.key: fixed_layout(channel) for channel in reader.channels}
         estimator = Estimator(params, settings.estimator)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with BagWriter(out) as writer:
+        with BagWriter(out, inputs=(bag,), output_set=output_set) as writer:
             copier = BagCopier(reader, writer, set(outputs.values()))
             output_ids = {relative: writer.add_topic(topic, OUTPUTS_TYPES[relative],
                                                      qos=OfferedQos.RELIABLE)

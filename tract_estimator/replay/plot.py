@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from tract_estimator.bag.output import OutputSet, atomic_output
 from tract_estimator.core.loads import WHEEL_NAMES
 from tract_estimator.replay.tables import ReplayLog, Table
 
@@ -16,8 +17,12 @@ def _times(log: ReplayLog, table: Table) -> list[float]:
     return [log.time_s(row[1]) for row in table.rows]
 
 
-def plot_replay(log: ReplayLog, path: str | Path, *, title: str = '') -> Path:
-    """Draw the replay in ``log`` into the PNG ``path`` and return it."""
+def plot_replay(log: ReplayLog, path: str | Path, *, title: str = '',
+                output_set: OutputSet | None = None) -> Path:
+    """Draw the replay in ``log`` into the PNG ``path`` and return it.
+
+    The file appears only when complete (staged in ``output_set`` when given).
+    """
     import matplotlib  # here, not at the top: only plots need it and it is slow to load
 
     matplotlib.use('Agg')
@@ -71,6 +76,9 @@ def plot_replay(log: ReplayLog, path: str | Path, *, title: str = '') -> Path:
         figure.suptitle(title)
     figure.tight_layout()
     target = Path(path)
-    figure.savefig(target, dpi=100)
-    plt.close(figure)
+    try:
+        with atomic_output(target, output_set=output_set) as temp:
+            figure.savefig(temp, dpi=100, format=target.suffix.lstrip('.') or 'png')
+    finally:
+        plt.close(figure)
     return target

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from tract_estimator.bag.output import OutputSet, atomic_output
 from tract_estimator.messages.outputs import OUTPUTS, WHEEL_NAMES, message_columns
 from tract_estimator.messages.topics import TRUTH_TOPICS
 from tract_estimator.runtime import InputName
@@ -93,11 +94,14 @@ class ReplayLog:
         """Seconds since the first input stamp."""
         return (stamp_ns - (self.first_stamp_ns or 0)) * 1e-9
 
-    def write_csv(self, directory: str | Path) -> list[Path]:
+    def write_csv(self, directory: str | Path, *,
+                  output_set: OutputSet | None = None) -> list[Path]:
         """One CSV per non-empty table in ``directory`` (created); return the files written.
 
         Files are named after the topic (``truth/wheel_loads`` -> ``truth_wheel_loads.csv``);
-        the header row names each column with its unit.
+        the header row names each column with its unit. Each appears only when complete
+        (:func:`~tract_estimator.bag.output.atomic_output`); with ``output_set``, when that set
+        is committed.
         """
         target = Path(directory)
         target.mkdir(parents=True, exist_ok=True)
@@ -106,7 +110,8 @@ class ReplayLog:
             if not table.rows:
                 continue
             path = target / f'{name.replace("/", "_")}.csv'
-            with path.open('w', newline='', encoding='utf-8') as stream:
+            with (atomic_output(path, output_set=output_set) as temp,
+                  temp.open('w', newline='', encoding='utf-8') as stream):
                 writer = csv.writer(stream)
                 writer.writerow((*_TIME_COLUMNS, *table.columns))
                 for row in table.rows:

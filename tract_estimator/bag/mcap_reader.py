@@ -1,0 +1,477 @@
+"""An MCAP reader of our own: the summary when there is a sound one, else a linear scan.
+
+:class:`McapFile` opens one file and learns its schemas, channels and chunks either
+
+- from the **summary section** (the footer points to it; its CRC is checked when the writer
+  stored one), which is how every finished MCAP is read: the data section is then read chunk by
+  chunk, only the chunks needed; or
+- by a **linear scan** of the data section, when there is no summary: a recording cut short
+  (a killed ``ros2 bag record`` or ``tract replay``), or a writer that writes none. The
+  specification allows this (every record carries its length). The scan stops at the DataEnd
+  record, or at the first record that does not fit in the file, and :attr:`McapFile.scan_note`
+  says what was left out. The file is then read as it is; ``tract repair`` rewrites it with a
+  summary and indexes.
+
+Messages come in log-time order, ties in file order (chunk by chunk, records in chunk order),
+the order ``mcap.reader.SeekingReader.iter_messages(log_time_order=True)`` gives
+(``tests/bag/test_bag_fast_paths.py`` compares the two). Chunks are CRC-checked; ``zstd`` and
+``lz4`` chunks are decompressed with ``zstandard`` and ``lz4``.
+
+Every malformed byte sequence raises :class:`~tract_estimator.bag.mcap_format.McapFormatError`
+(a ValueError) naming the record and field; nothing here imports ``mcap``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import os
+import struct
+import zlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from typing import IO
+
+from tract_estimator.bag.mcap_format import (
+    FOOTER_CRC_PREFIX,
+    FOOTER_SIZE,
+    MAGIC,
+    MESSAGE_FIELDS,
+    MESSAGE_FIXED_SIZE,
+    RECORD_HEAD,
+    AttachmentRecord,
+    ChannelRecord,
+    ChunkIndex,
+    ChunkRecord,
+    FieldReader,
+    McapFormatError,
+    MetadataRecord,
+    NotMcapError,
+    Opcode,
+    SchemaRecord,
+    Statistics,
+    parse_attachment,
+    parse_channel,
+    parse_chunk,
+    parse_chunk_index,
+    parse_footer,
+    parse_metadata,
+    parse_schema,
+    parse_statistics,
+)
+
+MAX_CHUNK_RECORDS_SIZE = 1 << 31
+"""Largest uncompressed chunk accepted [bytes]: more is a corrupt size, not a chunk (2 GiB)."""
+
+_MESSAGE = int(Opcode.MESSAGE)
+_SCHEMA = int(Opcode.SCHEMA)
+_CHANNEL = int(Opcode.CHANNEL)
+
+RawMessage = tuple[int, int, int, int, bytes]
+"""A message as stored: log time [ns], channel id, sequence, publish time [ns], data."""
+_CHUNK_ENTRY = -1
+_LOOSE_ENTRY = -2
+"""Heap entries of a chunk not yet read and of a loose message not yet read (messages of a
+chunk that was read carry their place in it, 0, 1, ...)."""
+
+
+@dataclass(frozen=True, slots=True)
+class ChunkPlace:
+    """A chunk of the data section to read.
+
+    Attributes:
+        offset: File offset of the Chunk record.
+        length: Length of the whole record [bytes].
+        message_start_time: Earliest log time in it [ns].
+        message_end_time: Latest log time in it [ns].
+        channel_ids: The channels with messages in it; None when not known (no index).
+    """
+
+    offset: int
+    length: int
+    message_start_time: int
+    message_end_time: int
+    channel_ids: frozenset[int] | None
+
+
+@dataclass(slots=True)
+class ChunkContents:
+    """What one chunk holds: its messages in file order, and schemas and channels defined in it."""
+
+    messages: list[RawMessage] = field(default_factory=list)
+    schemas: list[SchemaRecord] = field(default_factory=list)
+    channels: list[ChannelRecord] = field(default_factory=list)
+
+
+def decompress(chunk: ChunkRecord, what: str) -> bytes:
+    """The records of ``chunk``, decompressed and checked against its size and CRC."""
+    size = chunk.uncompressed_size
+    if size > MAX_CHUNK_RECORDS_SIZE:
+        raise McapFormatError(f'{what}: uncompressed size {size} bytes is implausible')
+    compression = chunk.compression
+    if compression == '':
+        data = chunk.data
+    elif compression == 'zstd':
+        import zstandard
+
+        try:
+            data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=size)
+        except zstandard.ZstdError as err:
+            raise McapFormatError(f'{what}: damaged zstd data ({err})') from err
+    elif compression == 'lz4':
+        import lz4.frame
+
+        try:
+            data = lz4.frame.decompress(chunk.data)
+        except (RuntimeError, ValueError) as err:
+            raise McapFormatError(f'{what}: damaged lz4 data ({err})') from err
+    else:
+        raise McapFormatError(f'{what}: unsupported compression {compression!r} (only zstd '
+                              'and lz4)')
+    if len(data) != size:
+        raise McapFormatError(f'{what}: {len(data)} bytes of records, the chunk says {size}')
+    if chunk.uncompressed_crc != 0 and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise McapFormatError(f'{what}: CRC mismatch (the chunk is damaged)')
+    return data
+
+
+def chunk_contents(data: bytes, what: str, *, definitions: bool) -> ChunkContents:
+    """Parse a chunk's uncompressed records; also its Schema and Channel records if asked."""
+    contents = ChunkContents()
+    messages = contents.messages
+    head, fields_size = RECORD_HEAD, MESSAGE_FIXED_SIZE
+    unpack_head, unpack_fields = head.unpack_from, MESSAGE_FIELDS.unpack_from
+    position, end = 0, len(data)
+    while position < end:
+        if position + head.size > end:
+            raise McapFormatError(f'{what}: a record header runs past the end of the chunk')
+        opcode, length = unpack_head(data, position)
+        start = position + head.size
+        position = start + length
+        if position > end:
+            raise McapFormatError(f'{what}: a record of {length} bytes runs past the end of '
+                                  'the chunk')
+        if opcode == _MESSAGE:
+            if length < fields_size:
+                raise McapFormatError(f'{what}: a Message record of {length} bytes is too '
+                                      'short')
+            channel_id, sequence, log_time, publish_time = unpack_fields(data, start)
+            messages.append((log_time, channel_id, sequence, publish_time,
+                             data[start + fields_size:position]))
+        elif definitions and opcode == _SCHEMA:
+            contents.schemas.append(parse_schema(FieldReader(data, start, position,
+                                                             f'{what}: Schema')))
+        elif definitions and opcode == _CHANNEL:
+            contents.channels.append(parse_channel(FieldReader(data, start, position,
+                                                               f'{what}: Channel')))
+    return contents
+
+
+@dataclass(slots=True)
+class ScanResult:
+    """What a linear scan of the data section found.
+
+    Attributes:
+        profile: The Header's profile ('' if the header is unreadable).
+        library: The Header's library.
+        schemas: Schemas by id, the first definition of each id.
+        channels: Channels by id, the first definition of each id.
+        chunks: The chunks, in file order.
+        loose: Messages outside chunks: (log time, file offset, length) of each record.
+        metadata: Metadata records, in file order.
+        attachments: Attachment records, in file order.
+        end: File offset where the scan stopped.
+        complete: Whether it stopped at a DataEnd or Footer record (else at the end of the
+            file, or at a record that does not fit in it).
+        dropped_chunks: Chunks skipped as damaged (lenient scans only), with the reason.
+        messages: Messages seen (in chunks and outside).
+    """
+
+    profile: str = ''
+    library: str = ''
+    schemas: dict[int, SchemaRecord] = field(default_factory=dict)
+    channels: dict[int, ChannelRecord] = field(default_factory=dict)
+    chunks: list[ChunkPlace] = field(default_factory=list)
+    loose: list[tuple[int, int, int]] = field(default_factory=list)
+    metadata: list[MetadataRecord] = field(default_factory=list)
+    attachments: list[AttachmentRecord] = field(default_factory=list)
+    end: int = 0
+    complete: bool = False
+    dropped_chunks: list[str] = field(default_factory=list)
+    messages: int = 0
+
+
+class McapFile:
+    """One MCAP file opened for reading (see the module docstring).
+
+    Args:
+        stream: The file, opened in binary mode (seekable).
+        name: The file's name, for messages.
+
+    Raises:
+        McapFormatError: Not an MCAP file, a damaged summary, or a damaged record met by the scan.
+    """
+
+    def __init__(self, stream: IO[bytes], name: str) -> None:
+        """Read the summary, or scan the data section when there is none."""
+        self._stream = stream
+        self.name = name
+        self.size = os.fstat(stream.fileno()).st_size
+        stream.seek(0)
+        if stream.read(len(MAGIC)) != MAGIC:
+            raise NotMcapError(f'{name}: not an MCAP file (it does not start with the MCAP '
+                               'magic bytes)')
+        self.schemas: dict[int, SchemaRecord] = {}
+        self.channels: dict[int, ChannelRecord] = {}
+        self.chunks: list[ChunkPlace] = []
+        self.loose: list[tuple[int, int, int]] = []
+        self.statistics: Statistics | None = None
+        self.scan_note: str | None = None
+        """Why the file was read by a scan, and what the scan left out; None from a summary."""
+        reason = self._read_summary()
+        if reason is not None:
+            scan = scan_data_section(stream, self.size, name, lenient=False)
+            self.schemas, self.channels = scan.schemas, scan.channels
+            self.chunks, self.loose = scan.chunks, scan.loose
+            tail = self.size - scan.end
+            left = ('' if scan.complete or tail == 0 else
+                    f'; the last {tail} bytes (an incomplete record) are left out')
+            self.scan_note = f'{reason}: read by a linear scan ({scan.messages} messages){left}'
+
+    @property
+    def message_count(self) -> int | None:
+        """Messages in the file, from the summary's statistics; None without them."""
+        return self.statistics.message_count if self.statistics is not None else None
+
+    def _read_at(self, offset: int, size: int) -> bytes:
+        self._stream.seek(offset)
+        data = self._stream.read(size)
+        if len(data) != size:
+            raise McapFormatError(f'{self.name}: {size} bytes at offset {offset} run past the '
+                                  f'end of the file ({self.size} bytes)')
+        return data
+
+    def _read_summary(self) -> str | None:
+        """Read the summary section; the reason to scan instead, if there is one."""
+        if self.size < len(MAGIC) * 2 + FOOTER_SIZE:
+            return 'no footer (the file is cut short)'
+        tail = self._read_at(self.size - FOOTER_SIZE - len(MAGIC), FOOTER_SIZE + len(MAGIC))
+        opcode, length = RECORD_HEAD.unpack_from(tail)
+        if tail[FOOTER_SIZE:] != MAGIC or opcode != Opcode.FOOTER or length != FOOTER_SIZE - 9:
+            return 'no footer (the file is cut short)'
+        footer = parse_footer(FieldReader(tail, RECORD_HEAD.size, FOOTER_SIZE,
+                                          f'{self.name}: Footer'))
+        footer_offset = self.size - FOOTER_SIZE - len(MAGIC)
+        if footer.summary_start == 0:
+            return 'no summary section'
+        if not len(MAGIC) <= footer.summary_start <= footer_offset:
+            raise McapFormatError(f'{self.name}: the footer points to a summary at offset '
+                                  f'{footer.summary_start}, outside the file')
+        summary = self._read_at(footer.summary_start, footer_offset - footer.summary_start)
+        if footer.summary_crc != 0:
+            crc = zlib.crc32(FOOTER_CRC_PREFIX.pack(
+                Opcode.FOOTER, FOOTER_SIZE - 9, footer.summary_start,
+                footer.summary_offset_start), zlib.crc32(summary))
+            if crc != footer.summary_crc:
+                raise McapFormatError(f'{self.name}: the summary section is damaged (CRC '
+                                      'mismatch)')
+        chunk_indexes: list[ChunkIndex] = []
+        for opcode, fields in records_of(summary, f'{self.name}: summary'):
+            if opcode == Opcode.SCHEMA:
+                schema = parse_schema(fields)
+                self.schemas.setdefault(schema.id, schema)
+            elif opcode == Opcode.CHANNEL:
+                channel = parse_channel(fields)
+                self.channels.setdefault(channel.id, channel)
+            elif opcode == Opcode.CHUNK_INDEX:
+                chunk_indexes.append(parse_chunk_index(fields))
+            elif opcode == Opcode.STATISTICS:
+                self.statistics = parse_statistics(fields)
+        for index in chunk_indexes:
+            if index.chunk_start_offset + index.chunk_length > footer.summary_start:
+                raise McapFormatError(f'{self.name}: the summary lists a chunk at offset '
+                                      f'{index.chunk_start_offset} past the data section')
+        messages = self.statistics.message_count if self.statistics is not None else None
+        if not chunk_indexes and messages != 0:
+            return 'no chunk index in the summary'
+        if chunk_indexes and not self.channels:
+            return 'no channels in the summary'
+        self.chunks = [ChunkPlace(offset=index.chunk_start_offset, length=index.chunk_length,
+                                  message_start_time=index.message_start_time,
+                                  message_end_time=index.message_end_time,
+                                  channel_ids=frozenset(index.message_index_offsets) or None)
+                       for index in chunk_indexes]
+        return None
+
+    def read_chunk(self, place: ChunkPlace) -> ChunkContents:
+        """The messages of one chunk, in file order (and its definitions, for scans)."""
+        what = f'{self.name}: chunk at offset {place.offset}'
+        if place.length < RECORD_HEAD.size or place.offset + place.length > self.size:
+            raise McapFormatError(f'{what}: {place.length} bytes do not fit in the file')
+        data = self._read_at(place.offset, place.length)
+        opcode, length = RECORD_HEAD.unpack_from(data)
+        if opcode != Opcode.CHUNK or RECORD_HEAD.size + length != place.length:
+            raise McapFormatError(f'{what}: not a Chunk record of the indexed length')
+        chunk = parse_chunk(FieldReader(data, RECORD_HEAD.size, place.length, what))
+        return chunk_contents(decompress(chunk, what), what, definitions=False)
+
+    def _loose_message(self, offset: int, length: int) -> RawMessage:
+        data = self._read_at(offset + RECORD_HEAD.size, length)
+        channel_id, sequence, log_time, publish_time = MESSAGE_FIELDS.unpack_from(data)
+        return log_time, channel_id, sequence, publish_time, data[MESSAGE_FIXED_SIZE:]
+
+    def messages(self, channel_ids: set[int] | None = None) -> Iterator[RawMessage]:
+        """The messages (of ``channel_ids`` only, when given) in log-time order."""
+        chunks = [place for place in self.chunks if channel_ids is None
+                  or place.channel_ids is None or place.channel_ids & channel_ids]
+        ordered = sorted(chunks, key=lambda place: (place.message_start_time, place.offset))
+        sequential = not self.loose and all(
+            earlier.message_end_time < later.message_start_time
+            or (earlier.message_end_time == later.message_start_time
+                and earlier.offset < later.offset)
+            for earlier, later in itertools.pairwise(ordered))
+        wanted: Callable[[RawMessage], bool] = (
+            (lambda message: True) if channel_ids is None
+            else (lambda message: message[1] in channel_ids))
+        if sequential:
+            for place in ordered:
+                messages = [message for message in self.read_chunk(place).messages
+                            if wanted(message)]
+                if any(earlier[0] > later[0] for earlier, later in itertools.pairwise(messages)):
+                    messages.sort(key=lambda message: message[0])
+                yield from messages
+            return
+        yield from self._merged(ordered, wanted)
+
+    def _merged(self, chunks: list[ChunkPlace],
+                wanted: Callable[[RawMessage], bool]) -> Iterator[RawMessage]:
+        """Chunks and loose messages merged by (log time, file offset, place in the chunk).
+
+        A chunk is read when its start time comes up, and a loose message when its own time
+        does, as mcap's reader does: the heap holds the chunks read but not yet yielded.
+        """
+        heap: list[tuple[int, int, int, ChunkPlace | tuple[int, int] | RawMessage]] = [
+            (place.message_start_time, place.offset, _CHUNK_ENTRY, place) for place in chunks]
+        heap.extend((log_time, offset, _LOOSE_ENTRY, (offset, length))
+                    for log_time, offset, length in self.loose)
+        heapq.heapify(heap)
+        while heap:
+            _, offset, kind, item = heapq.heappop(heap)
+            if kind == _CHUNK_ENTRY:
+                assert isinstance(item, ChunkPlace)
+                for number, message in enumerate(self.read_chunk(item).messages):
+                    if wanted(message):
+                        heapq.heappush(heap, (message[0], offset, number, message))
+            elif kind == _LOOSE_ENTRY:
+                loose_offset, length = item  # type: ignore[misc]
+                message = self._loose_message(loose_offset, length)
+                if wanted(message):
+                    yield message
+            else:
+                yield item  # type: ignore[misc]
+
+
+def records_of(data: bytes, what: str) -> Iterator[tuple[int, FieldReader]]:
+    """The records of a section held in ``data``: opcode and a reader of the content."""
+    position, end = 0, len(data)
+    while position < end:
+        if position + RECORD_HEAD.size > end:
+            raise McapFormatError(f'{what}: a record header runs past the end')
+        opcode, length = RECORD_HEAD.unpack_from(data, position)
+        start = position + RECORD_HEAD.size
+        if start + length > end:
+            raise McapFormatError(f'{what}: a record of {length} bytes at offset {position} '
+                                  'runs past the end')
+        position = start + length
+        yield opcode, FieldReader(data, start, position, f'{what}: record {Opcode(opcode).name}'
+                                  if opcode in Opcode._value2member_map_ else what)
+
+
+def scan_data_section(stream: IO[bytes], size: int, name: str, *,
+                      lenient: bool) -> ScanResult:
+    """Read the data section record by record from just after the magic.
+
+    Args:
+        stream: The file (seekable, binary).
+        size: The file's size [bytes].
+        name: The file's name, for messages.
+        lenient: Skip a damaged chunk (noted in ``dropped_chunks``) instead of raising, and
+            stop at a damaged record outside chunks instead of raising (what a repair wants).
+
+    Raises:
+        McapFormatError: A damaged record, unless ``lenient``.
+    """
+    result = ScanResult()
+    position = len(MAGIC)
+    stream.seek(position)
+    while True:
+        head = stream.read(RECORD_HEAD.size)
+        if len(head) < RECORD_HEAD.size:
+            break
+        opcode, length = RECORD_HEAD.unpack(head)
+        start = position + RECORD_HEAD.size
+        if length > size - start:
+            break
+        if opcode == Opcode.DATA_END or opcode == Opcode.FOOTER:
+            result.complete = True
+            break
+        if opcode == Opcode.MESSAGE_INDEX:
+            stream.seek(length, os.SEEK_CUR)
+            position = start + length
+            continue
+        content = stream.read(length)
+        what = f'{name}: record at offset {position}'
+        try:
+            _scan_record(result, opcode, content, position, what)
+        except McapFormatError as err:
+            if not lenient:
+                raise
+            if opcode == Opcode.CHUNK:
+                result.dropped_chunks.append(str(err))
+            else:
+                break
+        position = start + length
+    result.end = position
+    return result
+
+
+def _scan_record(result: ScanResult, opcode: int, content: bytes, position: int,
+                 what: str) -> None:
+    fields = FieldReader(content, 0, len(content), what)
+    if opcode == Opcode.HEADER:
+        result.profile = fields.string('profile')
+        result.library = fields.string('library')
+    elif opcode == Opcode.SCHEMA:
+        schema = parse_schema(fields)
+        result.schemas.setdefault(schema.id, schema)
+    elif opcode == Opcode.CHANNEL:
+        channel = parse_channel(fields)
+        result.channels.setdefault(channel.id, channel)
+    elif opcode == Opcode.MESSAGE:
+        if len(content) < MESSAGE_FIXED_SIZE:
+            raise McapFormatError(f'{what}: a Message record of {len(content)} bytes is too '
+                                  'short')
+        log_time = struct.unpack_from('<Q', content, 6)[0]
+        result.loose.append((log_time, position, len(content)))
+        result.messages += 1
+    elif opcode == Opcode.CHUNK:
+        chunk = parse_chunk(fields)
+        contents = chunk_contents(decompress(chunk, what), what, definitions=True)
+        for schema in contents.schemas:
+            result.schemas.setdefault(schema.id, schema)
+        for channel in contents.channels:
+            result.channels.setdefault(channel.id, channel)
+        if contents.messages:
+            times = [message[0] for message in contents.messages]
+            result.chunks.append(ChunkPlace(
+                offset=position, length=RECORD_HEAD.size + len(content),
+                message_start_time=min(times), message_end_time=max(times),
+                channel_ids=frozenset(message[1] for message in contents.messages)))
+            result.messages += len(contents.messages)
+    elif opcode == Opcode.METADATA:
+        result.metadata.append(parse_metadata(fields))
+    elif opcode == Opcode.ATTACHMENT:
+        attachment, crc = parse_attachment(fields)
+        if crc != 0 and zlib.crc32(content[:-4]) != crc:
+            raise McapFormatError(f'{what}: attachment {attachment.name!r}: CRC mismatch')
+        result.attachments.append(attachment)

@@ -1,0 +1,217 @@
+"""An MCAP writer of our own: chunked, uncompressed, indexed, with a summary; no ROS in it.
+
+It writes what ``mcap.writer.Writer`` (mcap 1.6) writes with ``compression=NONE``,
+``index_types=ALL``, ``enable_crcs=True`` and its other defaults, byte for byte
+(``tests/bag/test_mcap_writer.py`` compares the two), so that regenerated bags stay identical:
+
+- the magic and a Header;
+- Schema and Channel records go into the open chunk as they are added; a chunk is closed once
+  its records pass ``chunk_size`` bytes (checked after each record), but never without a
+  message, so records added after the last message appear in the summary only;
+- each chunk is followed by one MessageIndex per channel with messages in it, in the order of
+  each channel's first message there; Metadata and Attachment records go straight into the data
+  section, between chunks;
+- then a DataEnd (no data CRC), the summary (every Schema, every Channel, Statistics, the
+  ChunkIndex, AttachmentIndex and MetadataIndex records, each group listed by a SummaryOffset,
+  empty groups too), the Footer with the summary CRC, and the magic.
+
+Positions are counted here rather than asked of the stream, so any binary stream will do.
+"""
+
+from __future__ import annotations
+
+import zlib
+from typing import IO
+
+from tract_estimator.bag.mcap_format import (
+    FOOTER_CONTENT,
+    FOOTER_CRC_PREFIX,
+    MAGIC,
+    MESSAGE_FIXED_SIZE,
+    MESSAGE_HEAD,
+    ChunkIndex,
+    Opcode,
+    Statistics,
+    pack_attachment,
+    pack_attachment_index,
+    pack_channel,
+    pack_chunk,
+    pack_chunk_index,
+    pack_data_end,
+    pack_footer,
+    pack_header,
+    pack_message_index,
+    pack_metadata,
+    pack_metadata_index,
+    pack_schema,
+    pack_statistics,
+    pack_summary_offset,
+)
+
+_MESSAGE = int(Opcode.MESSAGE)
+
+
+class McapWriter:
+    """Writes one MCAP file into ``stream``, from the current position on.
+
+    Call :meth:`finish` once at the end; the stream is left open.
+
+    Args:
+        stream: A binary stream positioned at the file's start.
+        profile: Header profile (``ros2``).
+        library: Header library, the writer's name and version.
+        chunk_size: Uncompressed chunk size [bytes] after which a chunk is closed.
+    """
+
+    def __init__(self, stream: IO[bytes], *, profile: str, library: str,
+                 chunk_size: int) -> None:
+        """Write the magic and the Header."""
+        self._stream = stream
+        self._offset = 0
+        self._chunk_size = chunk_size
+        self._chunk = bytearray()
+        self._chunk_messages = 0
+        self._chunk_start_time = 0
+        self._chunk_end_time = 0
+        self._chunk_entries: dict[int, list[int]] = {}
+        """Channel id -> flat (log time, offset in the chunk) pairs of the open chunk."""
+        self._schema_records: list[bytes] = []
+        self._channel_records: list[bytes] = []
+        self._chunk_indexes: list[ChunkIndex] = []
+        self._attachment_indexes: list[bytes] = []
+        self._metadata_indexes: list[bytes] = []
+        self.statistics = Statistics()
+        """Counts and time range so far; the Statistics record of the summary."""
+        self._write(MAGIC + pack_header(profile, library))
+
+    def _write(self, data: bytes | bytearray) -> None:
+        self._stream.write(data)
+        self._offset += len(data)
+
+    def register_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Add a Schema record; return its id (1, 2, ...)."""
+        schema_id = len(self._schema_records) + 1
+        packed = pack_schema(schema_id, name, encoding, data)
+        self._schema_records.append(packed)
+        self.statistics.schema_count += 1
+        self._chunk += packed
+        if len(self._chunk) > self._chunk_size:
+            self._finish_chunk()
+        return schema_id
+
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int,
+                    metadata: dict[str, str]) -> int:
+        """Add a Channel record (``schema_id`` 0 for none); return its id (1, 2, ...)."""
+        channel_id = len(self._channel_records) + 1
+        packed = pack_channel(channel_id, schema_id, topic, message_encoding, metadata)
+        self._channel_records.append(packed)
+        self.statistics.channel_count += 1
+        self._chunk += packed
+        if len(self._chunk) > self._chunk_size:
+            self._finish_chunk()
+        return channel_id
+
+    def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
+              publish_time_ns: int | None = None, sequence: int = 0) -> None:
+        """Add a Message record; ``publish_time_ns`` defaults to the log time (as rosbag2)."""
+        statistics = self.statistics
+        if statistics.message_count == 0 or log_time_ns < statistics.message_start_time:
+            statistics.message_start_time = log_time_ns
+        if log_time_ns > statistics.message_end_time:
+            statistics.message_end_time = log_time_ns
+        counts = statistics.channel_message_counts
+        counts[channel_id] = counts.get(channel_id, 0) + 1
+        statistics.message_count += 1
+        if self._chunk_messages == 0 or log_time_ns < self._chunk_start_time:
+            self._chunk_start_time = log_time_ns
+        if log_time_ns > self._chunk_end_time:
+            self._chunk_end_time = log_time_ns
+        chunk = self._chunk
+        entries = self._chunk_entries.get(channel_id)
+        if entries is None:
+            entries = self._chunk_entries[channel_id] = []
+        entries.append(log_time_ns)
+        entries.append(len(chunk))
+        self._chunk_messages += 1
+        chunk += MESSAGE_HEAD.pack(
+            _MESSAGE, MESSAGE_FIXED_SIZE + len(data), channel_id, sequence, log_time_ns,
+            log_time_ns if publish_time_ns is None else publish_time_ns)
+        chunk += data
+        if len(chunk) > self._chunk_size:
+            self._finish_chunk()
+
+    def add_metadata(self, name: str, metadata: dict[str, str]) -> None:
+        """Add a Metadata record to the data section (and its index to the summary)."""
+        packed = pack_metadata(name, metadata)
+        self._metadata_indexes.append(pack_metadata_index(self._offset, len(packed), name))
+        self.statistics.metadata_count += 1
+        self._write(packed)
+
+    def add_attachment(self, *, log_time_ns: int, create_time_ns: int, name: str,
+                       media_type: str, data: bytes) -> None:
+        """Add an Attachment record to the data section (and its index to the summary)."""
+        unchecked = pack_attachment(log_time=log_time_ns, create_time=create_time_ns,
+                                    name=name, media_type=media_type, data=data, crc=0)
+        crc = zlib.crc32(memoryview(unchecked)[9:-4])
+        packed = unchecked[:-4] + crc.to_bytes(4, 'little')
+        self._attachment_indexes.append(pack_attachment_index(
+            offset=self._offset, length=len(packed), log_time=log_time_ns,
+            create_time=create_time_ns, data_size=len(data), name=name, media_type=media_type))
+        self.statistics.attachment_count += 1
+        self._write(packed)
+
+    def _finish_chunk(self) -> None:
+        """Write the open chunk and its message indexes, if it holds a message."""
+        if self._chunk_messages == 0:
+            return
+        self.statistics.chunk_count += 1
+        records = bytes(self._chunk)
+        chunk = pack_chunk(message_start_time=self._chunk_start_time,
+                           message_end_time=self._chunk_end_time,
+                           uncompressed_size=len(records), uncompressed_crc=zlib.crc32(records),
+                           compression='', data=records)
+        chunk_start = self._offset
+        self._write(chunk)
+        index_start = position = self._offset
+        offsets: dict[int, int] = {}
+        indexes = []
+        for channel_id, entries in self._chunk_entries.items():
+            offsets[channel_id] = position
+            packed = pack_message_index(channel_id, entries)
+            indexes.append(packed)
+            position += len(packed)
+        self._write(b''.join(indexes))
+        self._chunk_indexes.append(ChunkIndex(
+            message_start_time=self._chunk_start_time, message_end_time=self._chunk_end_time,
+            chunk_start_offset=chunk_start, chunk_length=len(chunk),
+            message_index_offsets=offsets, message_index_length=position - index_start,
+            compression='', compressed_size=len(records), uncompressed_size=len(records)))
+        self._chunk = bytearray()
+        self._chunk_messages = 0
+        self._chunk_start_time = self._chunk_end_time = 0
+        self._chunk_entries = {}
+
+    def finish(self) -> None:
+        """Close the last chunk, write DataEnd, the summary, the Footer and the magic."""
+        self._finish_chunk()
+        self._write(pack_data_end(0))
+        summary_start = self._offset
+        summary = bytearray()
+        offsets = []
+        for opcode, group in (
+                (Opcode.SCHEMA, self._schema_records), (Opcode.CHANNEL, self._channel_records),
+                (Opcode.STATISTICS, [pack_statistics(self.statistics)]),
+                (Opcode.CHUNK_INDEX, [pack_chunk_index(index) for index in self._chunk_indexes]),
+                (Opcode.ATTACHMENT_INDEX, self._attachment_indexes),
+                (Opcode.METADATA_INDEX, self._metadata_indexes)):
+            records = b''.join(group)
+            offsets.append(pack_summary_offset(opcode, summary_start + len(summary),
+                                               len(records)))
+            summary += records
+        summary_offset_start = summary_start + len(summary)
+        summary += b''.join(offsets)
+        crc = zlib.crc32(summary)
+        crc = zlib.crc32(FOOTER_CRC_PREFIX.pack(Opcode.FOOTER, FOOTER_CONTENT.size,
+                                                summary_start, summary_offset_start), crc)
+        self._write(summary)
+        self._write(pack_footer(summary_start, summary_offset_start, crc) + MAGIC)
