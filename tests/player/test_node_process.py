@@ -2,8 +2,13 @@
 
 from __future__ import annotations
 
+import os
 import signal
+import subprocess
+import sys
+import time
 from collections.abc import Callable
+from contextlib import suppress
 from pathlib import Path
 
 import pytest
@@ -12,8 +17,19 @@ from rclpy.node import Node
 from tract_estimator_msgs.msg import TractionState
 
 from tests.ros.harness import RWD_CONFIG
+from tract_estimator.player.die_with_parent import main as launcher_main
 from tract_estimator.player.errors import NodeProcessError, NodeRefusedError
 from tract_estimator.player.process import NodeProcess
+
+REPO = Path(__file__).resolve().parents[2]
+_PARENT = (
+    'import sys, time\n'
+    'from tract_estimator.player.process import NodeProcess\n'
+    "process = NodeProcess(sys.argv[1], ros_args=('-r', '__ns:=/orphan'))\n"
+    'process.start()\n'
+    'print(process.pid, flush=True)\n'
+    'time.sleep(600)\n')
+"""A parent that starts a node and waits: the test kills it with SIGKILL."""
 
 
 def _spinner(executor: SingleThreadedExecutor) -> Callable[[float], None]:
@@ -82,3 +98,61 @@ def test_stop_kills_a_node_that_does_not_exit_in_time(make_ros_node: Callable[[s
     assert process.stop() == -signal.SIGKILL
     assert process.stop() == -signal.SIGKILL
     process.close()
+
+
+def _running(pid: int) -> bool:
+    """Whether ``pid`` is a live process (a zombie waiting to be reaped is not)."""
+    try:
+        status = Path(f'/proc/{pid}/stat').read_text()
+    except OSError:
+        return False
+    return status.rsplit(')', 1)[1].split()[0] != 'Z'
+
+
+@pytest.mark.skipif(not sys.platform.startswith('linux'), reason='PR_SET_PDEATHSIG is Linux')
+def test_node_dies_when_its_parent_is_killed(ros_env: dict[str, str]) -> None:
+    """SIGKILL of the process that started the node ends the node too, within seconds."""
+    env = {**ros_env, 'PYTHONPATH': str(REPO)}
+    parent = subprocess.Popen([sys.executable, '-c', _PARENT, str(RWD_CONFIG)], env=env,
+                              stdout=subprocess.PIPE, text=True, cwd=REPO)
+    assert parent.stdout is not None
+    node = int(parent.stdout.readline())
+    try:
+        deadline = time.monotonic() + 20.0
+        while b'tract_estimator.ros.node' not in Path(f'/proc/{node}/cmdline').read_bytes():
+            assert time.monotonic() < deadline, 'the launcher did not exec the node'
+            time.sleep(0.05)
+        parent.kill()
+        parent.wait(timeout=10)
+        deadline = time.monotonic() + 5.0
+        while _running(node):
+            assert time.monotonic() < deadline, 'the node outlived its killed parent'
+            time.sleep(0.05)
+    finally:
+        parent.kill()
+        with suppress(ProcessLookupError):
+            os.kill(node, signal.SIGKILL)
+        parent.stdout.close()
+
+
+@pytest.mark.skipif(not sys.platform.startswith('linux'), reason='PR_SET_PDEATHSIG is Linux')
+def test_launcher_runs_nothing_when_the_parent_is_gone(tmp_path: Path) -> None:
+    """A launcher whose parent is not the one named (it died already) exits 1, runs nothing."""
+    marker = tmp_path / 'ran'
+    result = subprocess.run(
+        [sys.executable, '-m', 'tract_estimator.player.die_with_parent', str(os.getpid() + 1),
+         '/usr/bin/env', 'touch', str(marker)], env={**os.environ, 'PYTHONPATH': str(REPO)},
+        check=False)
+    assert result.returncode == 1
+    assert not marker.exists()
+    result = subprocess.run(
+        [sys.executable, '-m', 'tract_estimator.player.die_with_parent', str(os.getpid()),
+         '/usr/bin/env', 'touch', str(marker)], env={**os.environ, 'PYTHONPATH': str(REPO)},
+        check=False)
+    assert result.returncode == 0
+    assert marker.exists()
+
+
+def test_launcher_usage_is_exit_code_two() -> None:
+    """Without a parent id and a command the launcher explains itself and exits 2."""
+    assert launcher_main(['not-a-pid']) == 2

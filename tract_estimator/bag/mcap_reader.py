@@ -69,6 +69,7 @@ _CHANNEL = int(Opcode.CHANNEL)
 
 RawMessage = tuple[int, int, int, int, bytes]
 """A message as stored: log time [ns], channel id, sequence, publish time [ns], data."""
+_UNCHUNKED = 'no chunk index in the summary'
 _CHUNK_ENTRY = -1
 _LOOSE_ENTRY = -2
 """Heap entries of a chunk not yet read and of a loose message not yet read (messages of a
@@ -231,12 +232,17 @@ class McapFile:
         reason = self._read_summary()
         if reason is not None:
             scan = scan_data_section(stream, self.size, name, lenient=False)
-            self.schemas, self.channels = scan.schemas, scan.channels
+            for schema_id, schema in scan.schemas.items():
+                self.schemas.setdefault(schema_id, schema)
+            for channel_id, channel in scan.channels.items():
+                self.channels.setdefault(channel_id, channel)
             self.chunks, self.loose = scan.chunks, scan.loose
             tail = self.size - scan.end
             left = ('' if scan.complete or tail == 0 else
                     f'; the last {tail} bytes (an incomplete record) are left out')
-            self.scan_note = f'{reason}: read by a linear scan ({scan.messages} messages){left}'
+            if reason != _UNCHUNKED:
+                self.scan_note = (f'{reason}: read by a linear scan ({scan.messages} '
+                                  f'messages){left}')
 
     @property
     def message_count(self) -> int | None:
@@ -252,7 +258,11 @@ class McapFile:
         return data
 
     def _read_summary(self) -> str | None:
-        """Read the summary section; the reason to scan instead, if there is one."""
+        """Read the summary section; the reason to scan the data section too, if there is one.
+
+        :data:`_UNCHUNKED` (a sound summary, but messages outside chunks, which only a scan
+        finds) is no fault of the file; any other reason is.
+        """
         if self.size < len(MAGIC) * 2 + FOOTER_SIZE:
             return 'no footer (the file is cut short)'
         tail = self._read_at(self.size - FOOTER_SIZE - len(MAGIC), FOOTER_SIZE + len(MAGIC))
@@ -293,7 +303,7 @@ class McapFile:
                                       f'{index.chunk_start_offset} past the data section')
         messages = self.statistics.message_count if self.statistics is not None else None
         if not chunk_indexes and messages != 0:
-            return 'no chunk index in the summary'
+            return _UNCHUNKED
         if chunk_indexes and not self.channels:
             return 'no channels in the summary'
         self.chunks = [ChunkPlace(offset=index.chunk_start_offset, length=index.chunk_length,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import os
 import sys
 from collections.abc import Sequence
@@ -49,6 +50,16 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _print_library_warnings(command: str) -> None:
+    """Print the library's warnings (a bag read by a linear scan, ...) as one line each."""
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter(f'tract {command}: warning: %(message)s'))
+    library = logging.getLogger('tract_estimator')
+    library.handlers = [handler]
+    library.setLevel(logging.WARNING)
+    library.propagate = False
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run ``tract`` with ``argv`` (the process arguments when None); return the exit code.
 
@@ -74,6 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         parsed = parser.parse_args(arguments)
         command = parsed.command
+        _print_library_warnings(command)
         return int(parsed.handler(parsed))
     except BrokenPipeError:
         # The reader of our output went away (`tract limits | head`): not an error of ours.

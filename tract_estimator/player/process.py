@@ -5,8 +5,11 @@
 ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE``). The node's standard output and error
 go to a temporary file, so that a node which exits early is reported with its own messages.
 The process stays in the caller's process group, so a Ctrl-C at the terminal (or a signal to the
-group) reaches the node too, and a node is not left behind when the caller is killed; the caller
-stops it with SIGINT when done, and kills it if it does not exit in time.
+group) reaches the node too; the caller stops it with SIGINT when done, and kills it if it does
+not exit in time. On Linux the node is started through
+:mod:`tract_estimator.player.die_with_parent`, so the kernel kills it (SIGKILL) when the caller
+dies in any way, SIGKILL included: no node is left behind. Elsewhere a caller killed outright
+leaves its node running.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from typing import IO, Self
 from tract_estimator.player.errors import NodeProcessError, NodeRefusedError
 
 NODE_MODULE = 'tract_estimator.ros.node'
+LAUNCHER_MODULE = 'tract_estimator.player.die_with_parent'
 
 STARTUP_TIMEOUT_S = 30.0
 """Default longest wait for the node's topics to appear [s] (start-up takes ~1 s here)."""
@@ -84,14 +88,21 @@ class NodeProcess:
         return self._process.pid if self._process is not None else None
 
     def start(self) -> None:
-        """Start the node process; NodeProcessError if it cannot be started."""
+        """Start the node process; NodeProcessError if it cannot be started.
+
+        Call it from a thread that outlives the node (see
+        :mod:`~tract_estimator.player.die_with_parent`).
+        """
         if self._process is not None:
             raise NodeProcessError('the node process was started already')
         # Closed by close(): the output outlives the process, for error messages.
         self._log = tempfile.TemporaryFile(prefix='tract_node_')  # noqa: SIM115
+        command = self.command
+        if sys.platform.startswith('linux'):
+            command = [sys.executable, '-m', LAUNCHER_MODULE, str(os.getpid()), *command]
         try:
             self._process = subprocess.Popen(
-                self.command, env=self.env, stdin=subprocess.DEVNULL, stdout=self._log,
+                command, env=self.env, stdin=subprocess.DEVNULL, stdout=self._log,
                 stderr=subprocess.STDOUT)
         except OSError as err:
             self._log.close()
