@@ -15,6 +15,7 @@ from tract_estimator.bag.mcap_format import (
     ChunkIndex,
     FieldReader,
     McapFormatError,
+    Opcode,
     Statistics,
     pack_attachment_index,
     pack_channel,
@@ -77,7 +78,7 @@ def test_records_pack_as_mcap_writes_them() -> None:
             message_count=7, schema_count=2, channel_count=3, attachment_count=1,
             metadata_count=4, chunk_count=2, message_start_time=5, message_end_time=99,
             channel_message_counts={2: 4, 1: 3})),
-        (pack_summary_offset(mcap_records.Opcode.SCHEMA, 11, 12),  # type: ignore[attr-defined]
+        (pack_summary_offset(Opcode.SCHEMA, 11, 12),
          mcap_records.SummaryOffset(group_opcode=3, group_start=11, group_length=12)),
         (pack_data_end(0), mcap_records.DataEnd(0)),
         (pack_metadata('rosbag2', {'a': 'b'}), mcap_records.Metadata('rosbag2', {'a': 'b'})),
