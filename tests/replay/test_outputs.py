@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
 
 from tract_estimator.bag.errors import OutputError
+from tract_estimator.bag.mcap_bag import BagReader
 from tract_estimator.config.params_file import load_params
 from tract_estimator.replay import replay_offline
 
@@ -188,3 +191,39 @@ def test_read_only_file_system_is_refused_at_once(tract: TractRunner, repo_root:
                    '--csv', small_filesystem / 'csv')
     _assert_one_line_error(result, 'csv', 'read-only file system')
     assert not out.exists()
+
+
+def test_sigkilled_replay_leaves_a_file_that_reads_and_repairs(
+        tract_command: list[str], tract_env: dict[str, str], tmp_path: Path,
+        tract: TractRunner, input_bag: BagFactory, repo_root: Path) -> None:
+    """A replay killed outright leaves only its .partial file: replayable, and repairable."""
+    long_bag = input_bag('long.mcap', seconds=400.0)
+    out = tmp_path / 'out.mcap'
+    process = subprocess.Popen([*tract_command, 'replay', str(long_bag), '--params',
+                                'config/default.yaml', '--out', str(out)], cwd=repo_root,
+                               env=tract_env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60.0
+    while not any(partial.stat().st_size > 1_000_000
+                  for partial in tmp_path.glob('.out.mcap.*.partial')):
+        assert process.poll() is None and time.monotonic() < deadline
+        time.sleep(0.02)
+    process.send_signal(signal.SIGKILL)
+    process.wait(timeout=30)
+    assert not out.exists()
+    (partial,) = tmp_path.glob('.out.mcap.*.partial')
+    with BagReader(partial) as reader:
+        assert reader.message_count is None
+        assert sum(1 for _ in reader.messages()) > 0
+    result = tract('repair', partial)
+    assert result.returncode == 0, result.stderr
+    assert 'wrote' in result.stdout and 'out.repaired.mcap' in result.stdout
+    with BagReader(tmp_path / 'out.repaired.mcap') as reader:
+        assert reader.message_count is not None and reader.message_count > 0
+
+
+def test_repair_of_a_missing_file_is_one_line(tract: TractRunner, tmp_path: Path) -> None:
+    """`tract repair` on a missing file: one line, exit 2."""
+    result = tract('repair', tmp_path / 'absent.mcap')
+    assert result.returncode == 2
+    assert result.stderr.count('\n') == 1 and 'absent.mcap' in result.stderr

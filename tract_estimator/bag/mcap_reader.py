@@ -314,21 +314,11 @@ class McapFile:
         return None
 
     def read_chunk(self, place: ChunkPlace) -> ChunkContents:
-        """The messages of one chunk, in file order (and its definitions, for scans)."""
-        what = f'{self.name}: chunk at offset {place.offset}'
-        if place.length < RECORD_HEAD.size or place.offset + place.length > self.size:
-            raise McapFormatError(f'{what}: {place.length} bytes do not fit in the file')
-        data = self._read_at(place.offset, place.length)
-        opcode, length = RECORD_HEAD.unpack_from(data)
-        if opcode != Opcode.CHUNK or RECORD_HEAD.size + length != place.length:
-            raise McapFormatError(f'{what}: not a Chunk record of the indexed length')
-        chunk = parse_chunk(FieldReader(data, RECORD_HEAD.size, place.length, what))
-        return chunk_contents(decompress(chunk, what), what, definitions=False)
+        """The messages of one chunk, in file order."""
+        return read_chunk(self._stream, self.size, place, self.name)
 
     def _loose_message(self, offset: int, length: int) -> RawMessage:
-        data = self._read_at(offset + RECORD_HEAD.size, length)
-        channel_id, sequence, log_time, publish_time = MESSAGE_FIELDS.unpack_from(data)
-        return log_time, channel_id, sequence, publish_time, data[MESSAGE_FIXED_SIZE:]
+        return read_loose_message(self._stream, offset, length, self.name)
 
     def messages(self, channel_ids: set[int] | None = None) -> Iterator[RawMessage]:
         """The messages (of ``channel_ids`` only, when given) in log-time order."""
@@ -379,6 +369,39 @@ class McapFile:
                     yield message
             else:
                 yield item  # type: ignore[misc]
+
+
+def _read_at(stream: IO[bytes], offset: int, size: int, name: str) -> bytes:
+    stream.seek(offset)
+    data = stream.read(size)
+    if len(data) != size:
+        raise McapFormatError(f'{name}: {size} bytes at offset {offset} run past the end of '
+                              'the file')
+    return data
+
+
+def read_chunk(stream: IO[bytes], file_size: int, place: ChunkPlace, name: str, *,
+               definitions: bool = False) -> ChunkContents:
+    """The records of the chunk at ``place`` in ``stream`` (a file of ``file_size`` bytes).
+
+    Messages in file order; Schema and Channel records too if ``definitions``.
+    """
+    what = f'{name}: chunk at offset {place.offset}'
+    if place.length < RECORD_HEAD.size or place.offset + place.length > file_size:
+        raise McapFormatError(f'{what}: {place.length} bytes do not fit in the file')
+    data = _read_at(stream, place.offset, place.length, name)
+    opcode, length = RECORD_HEAD.unpack_from(data)
+    if opcode != Opcode.CHUNK or RECORD_HEAD.size + length != place.length:
+        raise McapFormatError(f'{what}: not a Chunk record of the indexed length')
+    chunk = parse_chunk(FieldReader(data, RECORD_HEAD.size, place.length, what))
+    return chunk_contents(decompress(chunk, what), what, definitions=definitions)
+
+
+def read_loose_message(stream: IO[bytes], offset: int, length: int, name: str) -> RawMessage:
+    """The Message record at ``offset`` (outside chunks), of content ``length`` bytes."""
+    data = _read_at(stream, offset + RECORD_HEAD.size, length, name)
+    channel_id, sequence, log_time, publish_time = MESSAGE_FIELDS.unpack_from(data)
+    return log_time, channel_id, sequence, publish_time, data[MESSAGE_FIXED_SIZE:]
 
 
 def records_of(data: bytes, what: str) -> Iterator[tuple[int, FieldReader]]:
