@@ -20,10 +20,11 @@ as one bag.
 from __future__ import annotations
 
 import heapq
+import io
 import logging
 import os
 from collections.abc import Iterable, Iterator
-from contextlib import ExitStack, suppress
+from contextlib import ExitStack, redirect_stderr, suppress
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -455,7 +456,10 @@ class BagReader:
             schema = Schema(id=len(self._decoders) + 1, name=channel.type_name,
                             encoding=channel.schema_encoding, data=channel.schema_data)
             try:
-                decoder = self._factory.decoder_for(channel.message_encoding, schema)
+                # mcap_ros2's parser prints what it rejects to stderr before raising: the
+                # error below says it in one line instead.
+                with redirect_stderr(io.StringIO()):
+                    decoder = self._factory.decoder_for(channel.message_encoding, schema)
             # A damaged schema makes mcap_ros2's parser raise what its internals meet first
             # (NameError, InvalidResourceName, lark errors, ...): untrusted input, one message.
             except Exception as err:

@@ -11,6 +11,10 @@ Values are flat tuples in layout order, a fixed-size array contributing each ele
 ``TractionState`` is ``(drive_force_n, traction_limit_n, margin, speed_mps, accel_mps2,
 friction_coefficient, slip fl, fr, rl, rr, status)``. ``tests/messages/test_cdr.py`` checks the
 bytes against rclpy's serialisation and ``mcap_ros2``'s decoder.
+
+:func:`encode` refuses a stamp that is not a valid ROS Time
+(:mod:`tract_estimator.messages.stamps`) with StampRangeError rather than wrap it, and
+:func:`decode` leaves such a stamp to the general decoder (None).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
+from tract_estimator.messages.stamps import stamp_fields
 from tract_estimator.messages.topics import ENGINE_TORQUE_TYPE, GEAR_STATE_TYPE, WHEEL_SPEEDS_TYPE
 
 ENCAPSULATION_LE = b'\x00\x01\x00\x00'
@@ -102,9 +107,12 @@ def encode(layout: MessageLayout, stamp_ns: int, frame_id: str,
         stamp_ns: Header stamp [ns].
         frame_id: Header frame id.
         values: The field values, flat, in layout order.
+
+    Raises:
+        StampRangeError: ``stamp_ns`` is not a valid ROS Time (it is never wrapped).
     """
     packer, encoded = _message_struct(layout, frame_id)
-    sec, nanosec = split_stamp(stamp_ns)
+    sec, nanosec = stamp_fields(stamp_ns)
     return packer.pack(ENCAPSULATION_LE, sec, nanosec, len(encoded) + 1, encoded, *values)
 
 
@@ -113,13 +121,13 @@ def decode(layout: MessageLayout, data: bytes) -> tuple[DecodedHeader, tuple[Val
 
     Only the exact little-endian layout :func:`encode` writes is accepted: None for anything
     else (another encapsulation, a length that does not match, a frame id without its NUL or
-    not UTF-8), so that the caller can hand such bytes to a general decoder and keep its
-    behaviour.
+    not UTF-8, a stamp that is not a valid ROS Time), so that the caller can hand such bytes
+    to a general decoder and keep its behaviour (and its error message).
     """
     if len(data) < _HEAD.size:
         return None
     encapsulation, sec, nanosec, size = _HEAD.unpack_from(data)
-    if encapsulation != ENCAPSULATION_LE or size < 1:
+    if encapsulation != ENCAPSULATION_LE or size < 1 or sec < 0 or nanosec >= _NS_PER_S:
         return None
     end = _HEAD.size + size
     if end > len(data) or data[end - 1] != 0:

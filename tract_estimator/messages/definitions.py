@@ -6,6 +6,9 @@ text followed by every type it depends on, each preceded by a line of 80 ``=`` a
 type's RIHS01 hash, which ``rosidl`` writes into ``share/<pkg>/msg/<Type>.json``. Both are read
 from the installed interface packages, found through ``AMENT_PREFIX_PATH`` and, failing that, the
 prefix of the running Python environment, so nothing here is hard-coded.
+
+:func:`definition_difference` compares a bag's schema with the installed definition, field by
+field, through ``rosbags``' public ``.msg`` parser.
 """
 
 from __future__ import annotations
@@ -17,6 +20,10 @@ import sys
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
+from typing import Any
+
+from rosbags.interfaces import Nodetype
+from rosbags.typesys import TypesysError, get_types_from_msg
 
 from tract_estimator.messages.errors import MessageDefinitionError
 
@@ -118,3 +125,85 @@ def message_definition(type_name: str) -> MessageDefinition:
         raise MessageDefinitionError(
             f'message type {full_name}: its {short}.json has no type_hashes entry for it')
     return MessageDefinition(type_name=full_name, text=text, type_hash=hashes[full_name])
+
+
+def _field_types(text: str, type_name: str) -> dict[str, list[tuple[str, Any]]]:
+    """Each type a ``ros2msg`` schema defines -> its fields (name, rosbags' type description)."""
+    types = get_types_from_msg(text, type_name)
+    return {name: list(fields) for name, (_, fields) in types.items()}
+
+
+def _type_text(description: Any) -> str:
+    """A field type as a ``.msg`` file writes it (``float64``, ``float64[4]``, ``string<=8``)."""
+    node, detail = description
+    if node == Nodetype.BASE:
+        name, bound = detail
+        return f'{name}<={bound}' if bound else str(name)
+    if node == Nodetype.NAME:
+        return str(detail)
+    subtype, size = detail
+    if node == Nodetype.ARRAY:
+        return f'{_type_text(subtype)}[{size}]'
+    return f'{_type_text(subtype)}[<={size}]' if size else f'{_type_text(subtype)}[]'
+
+
+def _nested_name(description: Any) -> str | None:
+    node, detail = description
+    if node == Nodetype.NAME:
+        return str(detail)
+    if node in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+        return _nested_name(detail[0])
+    return None
+
+
+def definition_difference(type_name: str, schema_text: str) -> str | None:
+    """How a bag's ``ros2msg`` schema of ``type_name`` differs from the installed definition.
+
+    The fields are compared, in order, by name and type, in the type and in every type it
+    nests that the schema defines (comments, constants, default values and the text's layout do
+    not change the bytes, so they may differ). rosbag2, ``mcap_ros2`` and ``rosbags`` write the
+    same fields for the same type, so their bags pass.
+
+    Returns:
+        None for the same fields; otherwise one line naming the first field that differs
+        (``field header.frame_id: the bag's schema calls it fWame_id``).
+
+    Raises:
+        MessageDefinitionError: ``type_name`` is not installed here.
+    """
+    ours = message_definition(type_name)
+    if schema_text == ours.text:
+        return None
+    try:
+        theirs = _field_types(schema_text, ours.type_name)
+    except TypesysError as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        return f'the schema does not parse as a ros2msg definition ({first.rstrip(":")})'
+    except RecursionError:
+        return 'the schema does not parse as a ros2msg definition (nested too deeply)'
+    expected = _field_types(ours.text, ours.type_name)
+
+    def compare(name: str, path: str) -> str | None:
+        mine, other = expected.get(name), theirs.get(name)
+        if mine is None or other is None:  # a type the schema does not define: not checked
+            return None
+        for index, (field_name, description) in enumerate(mine):
+            where = f'{path}{field_name}'
+            if index >= len(other):
+                return f'field {where}: missing from the bag\'s schema'
+            other_name, other_description = other[index]
+            if other_name != field_name:
+                return f'field {where}: the bag\'s schema has {other_name} in its place'
+            if _type_text(other_description) != _type_text(description):
+                return (f'field {where}: {_type_text(other_description)} in the bag\'s schema, '
+                        f'{_type_text(description)} in the installed definition')
+            nested = _nested_name(description)
+            if nested is not None:
+                found = compare(nested, f'{where}.')
+                if found is not None:
+                    return found
+        if len(other) > len(mine):
+            return f'field {path}{other[len(mine)][0]}: not in the installed definition'
+        return None
+
+    return compare(ours.type_name, '')

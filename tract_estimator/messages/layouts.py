@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from tract_estimator.messages.message_types import StampedMessage, TimeLike
+from tract_estimator.messages.stamps import stamp_from_fields
 from tract_estimator.messages.topics import (
     ENGINE_TORQUE_TYPE,
     FRICTION_ESTIMATE_TYPE,
@@ -130,5 +131,10 @@ def time_ns(stamp: TimeLike) -> int:
 
 
 def header_stamp_ns(message: StampedMessage) -> int:
-    """The header stamp of a decoded message (any decoder's object) in nanoseconds."""
-    return time_ns(message.header.stamp)
+    """The header stamp of a decoded message (any decoder's object) in nanoseconds.
+
+    Raises:
+        StampRangeError: The stamp is not a valid ROS Time (a bag's message, refused).
+    """
+    stamp = message.header.stamp
+    return stamp_from_fields(int(stamp.sec), int(stamp.nanosec))

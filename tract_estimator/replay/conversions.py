@@ -22,6 +22,7 @@ from tract_estimator.messages.layouts import (
     message_values,
 )
 from tract_estimator.messages.message_types import StampedMessage
+from tract_estimator.messages.stamps import MAX_STAMP_NS, StampRangeError, stamp_fields
 from tract_estimator.messages.topics import INPUT_TOPICS
 from tract_estimator.runtime import (
     GearSample,
@@ -59,11 +60,17 @@ def to_input(name: InputName, message: StampedMessage, log_time_ns: int, *,
 
     ``message`` is any decoder's object: a foreign schema may still lack a field, which is
     checked here rather than trusted.
+
+    Also a BagError when its stamp (or the log time standing in for a zero stamp) is not a
+    valid ROS Time: the outputs carry it.
     """
     try:
         stamp = header_stamp_ns(message) or log_time_ns
+        stamp_fields(stamp)
         frame_id = str(message.header.frame_id)
         sample = sample_from_values(name, stamp, message_values(INPUT_LAYOUTS[name], message))
+    except StampRangeError as err:
+        raise BagError(f'topic {topic}: message at log time {log_time_ns} ns: {err}') from err
     except (AttributeError, TypeError, ValueError) as err:
         raise BagError(f'topic {topic}: message at log time {log_time_ns} ns lacks the fields '
                        f'of {name} in docs/interfaces.md ({err})') from err
@@ -109,5 +116,8 @@ def input_from_cdr(name: InputName, layout: MessageLayout, data: bytes,
     if decoded is None:
         return None
     header, values = decoded
+    stamp = header.stamp_ns or log_time_ns
+    if stamp > MAX_STAMP_NS:  # a log time past 2038 for a zero stamp: to_input says so
+        return None
     return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=header.frame_id,
-                        sample=sample_from_values(name, header.stamp_ns or log_time_ns, values))
+                        sample=sample_from_values(name, stamp, values))

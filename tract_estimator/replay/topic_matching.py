@@ -4,6 +4,11 @@ A channel is an input when its type is the input's type (``pkg/msg/Type`` or ``p
 its topic ends in the input's relative name, so ``/wheel_speeds`` and ``/car1/wheel_speeds``
 both match; all three inputs must share one namespace. A bag with several namespaces needs the
 namespace chosen. The outputs go to the same namespace.
+
+The schema of each input and truth channel must have the fields of the installed definition
+(:func:`~tract_estimator.messages.definitions.definition_difference`): a different definition
+under our type name (a WheelSpeeds of strings, a float64 gear, float32 wheel speeds) is
+refused, naming the topic and the field, rather than read as ours.
 """
 
 from __future__ import annotations
@@ -12,7 +17,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from tract_estimator.bag.errors import BagError
-from tract_estimator.bag.mcap_bag import BagChannel
+from tract_estimator.bag.mcap_bag import SCHEMA_ENCODING, BagChannel
+from tract_estimator.messages.definitions import definition_difference
+from tract_estimator.messages.errors import MessageDefinitionError
 from tract_estimator.messages.topics import INPUT_TOPICS, TRUTH_TOPICS, topic_name, type_short_name
 
 
@@ -91,4 +98,26 @@ def find_topics(channels: Sequence[BagChannel], *, source: str,
         if truth_channel and (type_short_name(truth_channel.type_name)
                               == type_short_name(type_name)):
             truth[relative] = topic
+    for relative, topic in (*inputs.items(), *truth.items()):
+        _check_schema(by_topic[topic], {**INPUT_TOPICS, **TRUTH_TOPICS}[relative], source)
     return BagTopics(namespace=found_namespace, inputs=inputs, truth=truth)
+
+
+def _check_schema(channel: BagChannel, type_name: str, source: str) -> None:
+    """Refuse a ``ros2msg`` schema whose fields are not those of the installed ``type_name``.
+
+    Other schema encodings are left to the decoder, which refuses them with its own message.
+    """
+    if channel.schema_encoding != SCHEMA_ENCODING:
+        return
+    try:
+        text = channel.schema_data.decode('utf-8')
+        difference = definition_difference(type_name, text)
+    except UnicodeDecodeError:
+        difference = 'the schema is not UTF-8 text'
+    except MessageDefinitionError as err:
+        raise BagError(f'{source}: topic {channel.topic}: {err}') from err
+    if difference is not None:
+        raise BagError(f'{source}: topic {channel.topic}: its schema of {channel.type_name} is '
+                       f'not the installed definition ({difference}); a bag of another '
+                       'definition under this type name is not read')
