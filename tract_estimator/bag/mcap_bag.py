@@ -387,8 +387,7 @@ class BagReader:
         except BaseException:
             self._stack.close()
             raise
-        self._decoders: dict[tuple[str, str, bytes], Any] = {}
-        self._factory = DecoderFactory()
+        self._decoder = MessageDecoder(self.path)
 
     def __enter__(self) -> Self:
         """Return the reader."""
@@ -437,7 +436,32 @@ class BagReader:
         yield from heapq.merge(*streams, key=lambda message: message.log_time_ns)
 
     def decode(self, message: BagMessage) -> Any:
-        """Decode a message with its channel's ``ros2msg`` schema (via ``mcap_ros2``).
+        """Decode a message with its channel's ``ros2msg`` schema (see :class:`MessageDecoder`).
+
+        Raises:
+            BagError: The channel is not CDR with a ``ros2msg`` schema, the schema does not
+                parse, or the bytes do not match the schema.
+        """
+        return self._decoder.decode(message)
+
+
+class MessageDecoder:
+    """Decodes messages with their channel's ``ros2msg`` schema through ``mcap_ros2``.
+
+    One parsed schema per distinct schema; every failure is a one-line BagError.
+
+    Args:
+        source: The bag the messages come from, for error messages.
+    """
+
+    def __init__(self, source: str | os.PathLike[str]) -> None:
+        """A decoder with no schema parsed yet."""
+        self.path = Path(source)
+        self._decoders: dict[tuple[str, str, bytes], Any] = {}
+        self._factory = DecoderFactory()
+
+    def decode(self, message: BagMessage) -> Any:
+        """Decode a message with its channel's ``ros2msg`` schema.
 
         Raises:
             BagError: The channel is not CDR with a ``ros2msg`` schema, the schema does not
