@@ -351,13 +351,14 @@ class _File:
         ids = None if topics is None else {channel_id for channel_id, channel
                                            in channels.items() if channel.topic in topics}
         try:
-            for log_time, channel_id, _, publish_time, data in self.mcap.messages(ids):
-                channel = channels.get(channel_id)
-                if channel is None:
-                    raise BagError(f'{self.path}: a message at log time {log_time} ns is on '
-                                   f'channel {channel_id}, which the file does not define')
-                yield BagMessage(channel=channel, log_time_ns=log_time,
-                                 publish_time_ns=publish_time, data=data)
+            for batch in self.mcap.message_batches(ids):
+                try:
+                    messages = [BagMessage(channels[channel_id], log_time, publish_time, data)
+                                for log_time, channel_id, _, publish_time, data in batch]
+                except KeyError as err:
+                    raise BagError(f'{self.path}: a message is on channel {err.args[0]}, '
+                                   'which the file does not define') from err
+                yield from messages
         except McapFormatError as err:
             raise BagError(f'{err} (after the messages read so far; {REPAIR_HINT})') from err
         except OSError as err:

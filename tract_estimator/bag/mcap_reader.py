@@ -322,6 +322,15 @@ class McapFile:
 
     def messages(self, channel_ids: set[int] | None = None) -> Iterator[RawMessage]:
         """The messages (of ``channel_ids`` only, when given) in log-time order."""
+        for batch in self.message_batches(channel_ids):
+            yield from batch
+
+    def message_batches(self, channel_ids: set[int] | None = None) -> Iterator[list[RawMessage]]:
+        """:meth:`messages` in lists, one per chunk when chunks do not overlap in time.
+
+        Reading chunk by chunk is the fast path: a chunk's messages need sorting only if it
+        holds them out of order. Overlapping chunks, or messages outside chunks, are merged.
+        """
         chunks = [place for place in self.chunks if channel_ids is None
                   or place.channel_ids is None or place.channel_ids & channel_ids]
         ordered = sorted(chunks, key=lambda place: (place.message_start_time, place.offset))
@@ -330,18 +339,20 @@ class McapFile:
             or (earlier.message_end_time == later.message_start_time
                 and earlier.offset < later.offset)
             for earlier, later in itertools.pairwise(ordered))
-        wanted: Callable[[RawMessage], bool] = (
-            (lambda message: True) if channel_ids is None
-            else (lambda message: message[1] in channel_ids))
-        if sequential:
-            for place in ordered:
-                messages = [message for message in self.read_chunk(place).messages
-                            if wanted(message)]
-                if any(earlier[0] > later[0] for earlier, later in itertools.pairwise(messages)):
-                    messages.sort(key=lambda message: message[0])
-                yield from messages
+        if not sequential:
+            wanted: Callable[[RawMessage], bool] = (
+                (lambda message: True) if channel_ids is None
+                else (lambda message: message[1] in channel_ids))
+            for message in self._merged(ordered, wanted):
+                yield [message]
             return
-        yield from self._merged(ordered, wanted)
+        for place in ordered:
+            messages = self.read_chunk(place).messages
+            if channel_ids is not None:
+                messages = [message for message in messages if message[1] in channel_ids]
+            if any(earlier[0] > later[0] for earlier, later in itertools.pairwise(messages)):
+                messages.sort(key=lambda message: message[0])
+            yield messages
 
     def _merged(self, chunks: list[ChunkPlace],
                 wanted: Callable[[RawMessage], bool]) -> Iterator[RawMessage]:
@@ -416,8 +427,7 @@ def records_of(data: bytes, what: str) -> Iterator[tuple[int, FieldReader]]:
             raise McapFormatError(f'{what}: a record of {length} bytes at offset {position} '
                                   'runs past the end')
         position = start + length
-        yield opcode, FieldReader(data, start, position, f'{what}: record {Opcode(opcode).name}'
-                                  if opcode in Opcode._value2member_map_ else what)
+        yield opcode, FieldReader(data, start, position, f'{what}: record of opcode {opcode}')
 
 
 def scan_data_section(stream: IO[bytes], size: int, name: str, *,
