@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
+import zlib
 from pathlib import Path
 
+import lz4.frame
 import pytest
+import zstandard
 from mcap import records as mcap_records
 from mcap.data_stream import RecordBuilder
 from mcap.reader import make_reader
@@ -13,6 +17,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 
 from tract_estimator.bag.mcap_format import (
     ChunkIndex,
+    ChunkRecord,
     FieldReader,
     McapFormatError,
     Opcode,
@@ -35,7 +40,7 @@ from tract_estimator.bag.mcap_format import (
     parse_schema,
     parse_statistics,
 )
-from tract_estimator.bag.mcap_reader import McapFile
+from tract_estimator.bag.mcap_reader import McapFile, decompress
 from tract_estimator.bag.mcap_writer import McapWriter
 
 
@@ -188,3 +193,36 @@ def test_reader_reads_what_mcap_writes(tmp_path: Path, compression: CompressionT
         assert got == expected_order
     assert sorted(got, key=lambda item: item[1]) == expected
     assert [item[1] for item in got] == sorted(item[1] for item in got)
+
+
+def _zstd_frame(content_size: int, payload: bytes) -> bytes:
+    """A zstd frame by hand: 8-byte content size field, one raw block holding ``payload``."""
+    return (b'\x28\xb5\x2f\xfd' + bytes([0xE0]) + content_size.to_bytes(8, 'little')
+            + ((len(payload) << 3) | 1).to_bytes(3, 'little') + payload)
+
+
+def test_zstd_frame_claiming_a_huge_size_is_a_format_error() -> None:
+    """A damaged content size (2**60) is refused; the decompressor never allocates it."""
+    payload = b'hello'
+    good = ChunkRecord(message_start_time=0, message_end_time=0, uncompressed_size=5,
+                       uncompressed_crc=zlib.crc32(payload), compression='zstd',
+                       data=_zstd_frame(5, payload))
+    assert decompress(good, 'chunk') == payload
+    damaged = dataclasses.replace(good, data=_zstd_frame(1 << 60, payload))
+    with pytest.raises(McapFormatError, match='damaged zstd data'):
+        decompress(damaged, 'chunk')
+
+
+def test_compressed_data_longer_or_shorter_than_said_is_a_format_error() -> None:
+    """More bytes than the chunk's size, or a frame cut short, are refused (zstd and lz4)."""
+    payload = b'records' * 100
+    for compression, data in (('zstd', zstandard.compress(payload)),
+                              ('lz4', lz4.frame.compress(payload))):
+        chunk = ChunkRecord(message_start_time=0, message_end_time=0,
+                            uncompressed_size=len(payload) - 1, uncompressed_crc=0,
+                            compression=compression, data=data)
+        with pytest.raises(McapFormatError, match='holds more than'):
+            decompress(chunk, 'chunk')
+        cut = dataclasses.replace(chunk, uncompressed_size=len(payload), data=data[:-6])
+        with pytest.raises(McapFormatError):
+            decompress(cut, 'chunk')

@@ -104,6 +104,56 @@ class ChunkContents:
     channels: list[ChannelRecord] = field(default_factory=list)
 
 
+_PIECE = 1 << 20
+"""Decompressed bytes taken at a time [bytes]: memory grows with the data, not a header field."""
+
+
+def _zstd(data: bytes, size: int, what: str) -> bytes:
+    """Decompress zstd ``data``, refusing more than ``size`` bytes.
+
+    Streamed in pieces: a frame header claiming an absurd content size (a damaged byte) must
+    not make the decompressor allocate it, as ``zstandard.decompress`` would.
+    """
+    import zstandard
+
+    pieces, total = [], 0
+    try:
+        with zstandard.ZstdDecompressor().stream_reader(data, read_across_frames=True) as reader:
+            while piece := reader.read(_PIECE):
+                total += len(piece)
+                if total > size:
+                    raise McapFormatError(f'{what}: the zstd data holds more than the '
+                                          f'{size} bytes the chunk says')
+                pieces.append(piece)
+    except zstandard.ZstdError as err:
+        raise McapFormatError(f'{what}: damaged zstd data ({err})') from err
+    return b''.join(pieces)
+
+
+def _lz4(data: bytes, size: int, what: str) -> bytes:
+    """Decompress lz4 frame ``data``, refusing more than ``size`` bytes (streamed in pieces)."""
+    import lz4.frame
+
+    decompressor = lz4.frame.LZ4FrameDecompressor()
+    pieces, total, pending = [], 0, data
+    try:
+        while not decompressor.eof:
+            piece = decompressor.decompress(pending, max_length=_PIECE)
+            pending = b''
+            total += len(piece)
+            if total > size:
+                raise McapFormatError(f'{what}: the lz4 data holds more than the {size} bytes '
+                                      'the chunk says')
+            pieces.append(piece)
+            if not piece and decompressor.needs_input:
+                raise McapFormatError(f'{what}: the lz4 data ends before its frame does')
+    except McapFormatError:
+        raise
+    except (RuntimeError, ValueError) as err:
+        raise McapFormatError(f'{what}: damaged lz4 data ({err})') from err
+    return b''.join(pieces)
+
+
 def decompress(chunk: ChunkRecord, what: str) -> bytes:
     """The records of ``chunk``, decompressed and checked against its size and CRC."""
     size = chunk.uncompressed_size
@@ -113,19 +163,9 @@ def decompress(chunk: ChunkRecord, what: str) -> bytes:
     if compression == '':
         data = chunk.data
     elif compression == 'zstd':
-        import zstandard
-
-        try:
-            data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=size)
-        except zstandard.ZstdError as err:
-            raise McapFormatError(f'{what}: damaged zstd data ({err})') from err
+        data = _zstd(chunk.data, size, what)
     elif compression == 'lz4':
-        import lz4.frame
-
-        try:
-            data = lz4.frame.decompress(chunk.data)
-        except (RuntimeError, ValueError) as err:
-            raise McapFormatError(f'{what}: damaged lz4 data ({err})') from err
+        data = _lz4(chunk.data, size, what)
     else:
         raise McapFormatError(f'{what}: unsupported compression {compression!r} (only zstd '
                               'and lz4)')
