@@ -152,8 +152,12 @@ class Campaign:
 def campaign(target: Target, *, cases: int, seed: int, scratch: Path, timeout_s: float = 10.0,
              progress: Callable[[Campaign], None] | None = None,
              progress_every: int = 1000) -> Campaign:
-    """Run ``cases`` mutated inputs of ``target`` from its seeds, reproducibly from ``seed``."""
-    rng = random.Random(seed)
+    """Run ``cases`` mutated inputs of ``target`` from its seeds, reproducibly from ``seed``.
+
+    The target's name is part of the random seed, so that two targets sharing seed inputs do
+    not draw the same cases.
+    """
+    rng = random.Random(f'{seed}:{target.name}')
     seeds = target.seeds(scratch)
     tally = Campaign(target=target.name)
     start = time.monotonic()
