@@ -53,6 +53,8 @@ from vehiclemodels.parameters_vehicle2 import parameters_vehicle2
 from vehiclemodels.utils.tire_model import formula_longitudinal
 from vehiclemodels.vehicle_dynamics_mb import vehicle_dynamics_mb
 
+from tract_estimator.bag.output import atomic_output
+
 MODEL_GRAVITY_MPS2 = 9.81
 """The gravity constant ``vehicle_dynamics_mb`` uses [m/s^2]."""
 
@@ -622,10 +624,9 @@ def traction_truth(simulation: Simulation, sample: Sample) -> dict[str, float]:
 
 def write_bag(simulation: Simulation, path: Path, samples: Sequence[Sample]) -> int:
     """Write the samples as an MCAP bag; returns the number of messages."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     count = 0
     sequences = dict.fromkeys(TOPIC_TYPES, 0)
-    with path.open('wb') as stream:
+    with atomic_output(path) as temp, temp.open('wb') as stream:
         writer = Writer(stream, compression=CompressionType.NONE)
         schemas = {type_short: writer.register_msgdef(f'{MESSAGE_PACKAGE}/msg/{type_short}',
                                                       schema_text(type_short))
@@ -1104,10 +1105,11 @@ def generate(scenario: Scenario, out_dir: Path, *, duration_s: float | None = No
     out_dir.mkdir(parents=True, exist_ok=True)
     bag = out_dir / f'{scenario.name}.mcap'
     write_bag(simulation, bag, samples)
-    (out_dir / f'{scenario.name}.yaml').write_text(parameter_file(scenario), encoding='utf-8')
+    with atomic_output(out_dir / f'{scenario.name}.yaml') as temp:
+        temp.write_text(parameter_file(scenario), encoding='utf-8')
     summary = truth_summary(simulation, samples)
-    (out_dir / f'{scenario.name}.truth.json').write_text(
-        json.dumps(summary, indent=2) + '\n', encoding='utf-8')
+    with atomic_output(out_dir / f'{scenario.name}.truth.json') as temp:
+        temp.write_text(json.dumps(summary, indent=2) + '\n', encoding='utf-8')
     return bag
 
 
