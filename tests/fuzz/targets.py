@@ -46,6 +46,7 @@ from tract_estimator.messages.cdr import (
 )
 from tract_estimator.messages.definitions import message_definition
 from tract_estimator.messages.layouts import LAYOUTS
+from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.messages.topics import (
     INPUT_TOPICS,
     TORQUE_CAP_TYPE,
@@ -258,9 +259,10 @@ def run_bag(data: bytes, scratch: Path) -> None:
         raise
     with BagReader(out) as written:
         count = sum(1 for _ in written.messages())
-    if count != summary.copied_messages + 3 * summary.outputs:
+    if count != summary.copied_messages + len(OUTPUTS) * summary.outputs:
         raise AssertionError(f'the replay wrote {count} messages, not '
-                             f'{summary.copied_messages} copied + 3 x {summary.outputs}')
+                             f'{summary.copied_messages} copied + {len(OUTPUTS)} x '
+                             f'{summary.outputs}')
 
 
 register(Target(name='bag', description='mutated MCAP bags through the reader and the replay',
