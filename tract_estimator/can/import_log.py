@@ -16,10 +16,9 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from tract_estimator.bag import BagWriter, OfferedQos
-from tract_estimator.can.atomic_output import atomic_output
+from tract_estimator.bag import BagWriter, OfferedQos, OutputSet
 from tract_estimator.can.decoder import DecodeCounts, InputDecoder
-from tract_estimator.can.errors import CanLogError
+from tract_estimator.can.errors import CanInputError, CanLogError
 from tract_estimator.can.log_reader import CanLogReader, LogProblem
 from tract_estimator.messages.cdr import (
     encode_engine_torque,
@@ -197,13 +196,17 @@ def import_can_log(log_path: str | os.PathLike[str], *, signal_map: SignalMap,
     out = Path(out_path)
     if _same_file(log, out):
         raise CanLogError(f'{out}: the output would overwrite the log itself')
-    with CanLogReader(log) as reader, atomic_output(out) as temporary:
+    if not out.parent.is_dir():
+        raise CanInputError(f'{out}: the directory {out.parent} does not exist')
+    # Renamed into place when the whole import has succeeded (a log found empty only at its
+    # end leaves no bag either).
+    with CanLogReader(log) as reader, OutputSet(inputs=(log,)) as output_set:
         summary = ImportSummary(log_path=log, log_format=reader.format_name, out_path=out,
                                 tire_radius=signal_map.tire_radius)
         decoder = InputDecoder(signal_map, database)
         summary.counts = decoder.counts
         frame_id = signal_map.frame_id
-        with BagWriter(temporary) as writer:
+        with BagWriter(out, output_set=output_set) as writer:
             channels = {name: writer.add_topic(topic_name(namespace, name.value),
                                                INPUT_TOPICS[name.value],
                                                qos=OfferedQos.SENSOR_DATA)
