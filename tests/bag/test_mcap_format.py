@@ -47,7 +47,7 @@ from tract_estimator.bag.mcap_writer import McapWriter
 def _mcap(record: mcap_records.McapRecord) -> bytes:
     builder = RecordBuilder()
     record.write(builder)
-    return builder.end()
+    return bytes(builder.end())
 
 
 def test_records_pack_as_mcap_writes_them() -> None:

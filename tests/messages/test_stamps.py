@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+from collections.abc import Callable
 
 import pytest
 
@@ -47,10 +48,12 @@ def test_invalid_fields_are_refused(sec: int, nanosec: int) -> None:
 @pytest.mark.parametrize('stamp_ns', [MAX_STAMP_NS + 1, -1, 2**64 - 1])
 def test_encoders_refuse_instead_of_wrapping(stamp_ns: int) -> None:
     """A stamp past 2038 or negative raises StampRangeError in every encoder (no wrap)."""
-    for encoder in (lambda: encode_engine_torque(stamp_ns, 'b', 1.0),
-                    lambda: encode_gear_state(stamp_ns, 'b', 1),
-                    lambda: encode_wheel_quad(stamp_ns, 'b', (1.0,) * 4),
-                    lambda: encode(LAYOUTS[TORQUE_CAP_TYPE], stamp_ns, 'b', (1.0, False))):
+    encoders: list[Callable[[], bytes]] = [
+        lambda: encode_engine_torque(stamp_ns, 'b', 1.0),
+        lambda: encode_gear_state(stamp_ns, 'b', 1),
+        lambda: encode_wheel_quad(stamp_ns, 'b', (1.0,) * 4),
+        lambda: encode(LAYOUTS[TORQUE_CAP_TYPE], stamp_ns, 'b', (1.0, False))]
+    for encoder in encoders:
         with pytest.raises(StampRangeError, match='outside what a ROS Time holds'):
             encoder()
 
