@@ -11,6 +11,9 @@
   or a one-line BagError.
 - ``repair``: mutated bags through :func:`~tract_estimator.bag.repair.repair_bag`, whose output
   must then read back whole: a repaired file, or a one-line BagError.
+- ``params``: the parameter files of the repository mutated by ``tools/fuzz_parameter_files.py``
+  (its mutations and its reading, as every ``tract`` command reads a file), read or refused
+  with a ParameterFileError of one-line problems.
 
 A new target (say, parameter files) is a :func:`~tests.fuzz.harness.register` call here.
 """
@@ -358,5 +361,47 @@ def run_cdr(data: bytes, scratch: Path) -> None:
 
 register(Target(name='cdr', description='mutated CDR messages through the decoders',
                 seeds=cdr_seeds, run=run_cdr, expected=(BagError,), mutate=mutate_cdr))
+
+# --- parameter files ------------------------------------------------------------------------
+
+class ParameterFileRefusedError(Exception):
+    """A mutated parameter file refused cleanly (``read_all`` said so): a refusal, counted."""
+
+
+def _parameter_files() -> list[bytes]:
+    return [path.read_bytes() for pattern in ('config/*.yaml', 'bags/*.yaml',
+                                              'bags/independent/*.yaml',
+                                              'examples/prototype/*.yaml')
+            for path in sorted(REPO.glob(pattern))]
+
+
+def params_seeds(scratch: Path) -> list[bytes]:
+    """The repository's parameter files."""
+    return _parameter_files()
+
+
+_PARAMETER_FILES: list[bytes] = []
+
+
+def mutate_params(data: bytes, rng: random.Random) -> bytes:
+    """``tools/fuzz_parameter_files.py``'s mutation (it splices files, so it draws its own)."""
+    from tools.fuzz_parameter_files import mutate
+
+    if not _PARAMETER_FILES:
+        _PARAMETER_FILES.extend(_parameter_files())
+    return mutate(rng, _PARAMETER_FILES)
+
+
+def run_params(data: bytes, scratch: Path) -> None:
+    """Read the file as the commands do; a clean refusal is raised as ParameterFileRefusedError."""
+    from tools.fuzz_parameter_files import read_all
+
+    if read_all(data) == 'refused':
+        raise ParameterFileRefusedError
+
+
+register(Target(name='params', description='mutated parameter files through the reader',
+                seeds=params_seeds, run=run_params, expected=(ParameterFileRefusedError,),
+                mutate=mutate_params))
 
 __all__ = ['Edit', 'Mutation', 'apply_edits', 'mutate_bytes']
