@@ -11,7 +11,7 @@ PACKAGE_NAME = 'tract_estimator'
 setup(
     name=PACKAGE_NAME,
     version='0.1.0',
-    packages=find_packages(exclude=['tests*']),
+    packages=find_packages(include=['tract_estimator', 'tract_estimator.*']),
     package_data={PACKAGE_NAME: ['py.typed']},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE_NAME}']),
