@@ -22,7 +22,7 @@ from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
 from tract_estimator.replay.offline import ReplaySettings, replay_offline
-from tract_estimator.replay.summary import ReplaySummary
+from tract_estimator.replay.summary import DEFAULT_SLIP_THRESHOLD, ReplaySummary, SummarySettings
 from tract_estimator.replay.tables import ReplayLog
 
 
@@ -56,6 +56,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                         help='also draw speed, forces, margin, loads and torque into PNG')
     parser.add_argument('--json', action='store_true',
                         help='print the summary as one JSON object instead of text')
+    parser.add_argument('--slip-threshold', type=float, default=DEFAULT_SLIP_THRESHOLD,
+                        metavar='X',
+                        help='driven-wheel slip above which the summary counts wheelspin '
+                             f'(default {DEFAULT_SLIP_THRESHOLD:g})')
     parser.add_argument('--live', action='store_true',
                         help='run the real node process and play the bag to it over DDS')
     parser.add_argument('--diagnostics', action='store_true',
@@ -98,6 +102,11 @@ def run(arguments: argparse.Namespace) -> int:
     if not arguments.live and arguments.diagnostics:
         print('tract replay: --diagnostics needs --live', file=sys.stderr)
         return ExitCode.BAD_INPUT
+    try:
+        summary_settings = SummarySettings(slip_threshold=arguments.slip_threshold)
+    except ValueError as err:
+        print(f'tract replay: --slip-threshold: {err}', file=sys.stderr)
+        return ExitCode.BAD_INPUT
     stop_requested = False
 
     def request_stop(signum: int, frame: FrameType | None) -> None:
@@ -127,6 +136,7 @@ def run(arguments: argparse.Namespace) -> int:
                     settings=LiveSettings(namespace=arguments.namespace,
                                           response_timeout_s=arguments.timeout,
                                           record_diagnostics=arguments.diagnostics),
+                    summary_settings=summary_settings,
                     log=log, progress=progress, should_stop=lambda: stop_requested,
                     output_set=output_set)
                 summary: ReplaySummary = result.summary
@@ -136,7 +146,8 @@ def run(arguments: argparse.Namespace) -> int:
                 summary = replay_offline(
                     arguments.bag, params, arguments.out,
                     settings=ReplaySettings(estimator=estimator_settings,
-                                            namespace=arguments.namespace),
+                                            namespace=arguments.namespace,
+                                            summary=summary_settings),
                     log=log, progress=progress, should_stop=lambda: stop_requested,
                     output_set=output_set)
             progress.close()

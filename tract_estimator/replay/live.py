@@ -26,13 +26,14 @@ from typing import Any
 
 from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
 from tract_estimator.bag.output import OutputSet, check_output
+from tract_estimator.config.params_file import load_params
 from tract_estimator.messages.layouts import header_stamp_ns
 from tract_estimator.messages.topics import topic_name
 from tract_estimator.player.errors import LiveRunError
 from tract_estimator.player.lockstep import DIAGNOSTICS_TOPIC, LiveSettings, LockstepPlayer
 from tract_estimator.replay.conversions import InputMessage, to_input
 from tract_estimator.replay.offline import OUTPUTS_TYPES, BagCopier, TruthReader
-from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator
+from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator, SummarySettings
 from tract_estimator.replay.tables import ReplayLog
 from tract_estimator.replay.topic_matching import find_topics
 from tract_estimator.runtime import GearSample, InputName, TorqueSample
@@ -84,6 +85,7 @@ class LiveReplaySummary:
 def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike[str],
                 out_path: str | os.PathLike[str], *,
                 settings: LiveSettings | None = None,
+                summary_settings: SummarySettings | None = None,
                 env: Mapping[str, str] | None = None,
                 log: ReplayLog | None = None,
                 progress: Callable[[float], None] | None = None,
@@ -98,6 +100,7 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
             a file of the input bag or the parameter file, nor lie in an input bag directory.
         settings: The namespace of the inputs to replay (None to accept the only one in the
             bag), timeouts, diagnostics and the node's options.
+        summary_settings: What the summary counts as wheelspin and as a friction drop.
         env: Environment of the node process (``os.environ`` when None). Nothing is forced:
             ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are the caller's choice.
             The player in this process uses the same ``ROS_DOMAIN_ID``; its discovery range
@@ -116,6 +119,8 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
 
     Raises:
         BagError: The bag is unreadable or lacks the inputs (before anything starts).
+        ParameterFileError: ``params_file`` does not give valid vehicle parameters (the
+            summary needs the driven wheels and the prior friction; before anything starts).
         NodeRefusedError: The node exited at start-up refusing its parameter file (its output
             says why).
         LiveRunError: The node could not start or match the topics in time, or stopped
@@ -133,7 +138,9 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
         topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
         inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
         truth = TruthReader(reader, topics.truth, source=bag)
-        summary = SummaryAccumulator(compare_truth='truth/wheel_loads' in topics.truth)
+        summary = SummaryAccumulator.for_params(
+            load_params(Path(params_file)), compare_truth='truth/wheel_loads' in topics.truth,
+            settings=summary_settings)
         outputs = {relative: topic_name(topics.namespace, relative) for relative in OUTPUTS_TYPES}
         player = LockstepPlayer(params_file, topics.namespace,
                                 settings=replace(settings, namespace=topics.namespace),

@@ -42,7 +42,7 @@ from tract_estimator.replay.conversions import (
     input_from_cdr,
     to_input,
 )
-from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator
+from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator, SummarySettings
 from tract_estimator.replay.tables import ReplayLog
 from tract_estimator.replay.topic_matching import find_topics
 from tract_estimator.runtime import (
@@ -66,10 +66,12 @@ class ReplaySettings:
     Attributes:
         estimator: Timeouts, plausibility limits and fallback cap, as the node's parameters.
         namespace: Namespace of the inputs to replay; None to accept the only one in the bag.
+        summary: What the summary counts as wheelspin and as a friction drop.
     """
 
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
     namespace: str | None = None
+    summary: SummarySettings = field(default_factory=SummarySettings)
 
 
 def feed(estimator: Estimator, message: InputMessage) -> EstimatorOutput | None:
@@ -178,7 +180,8 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
     check_output(out, inputs=(bag,))
     with BagReader(bag) as reader:
         topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
-        summary = SummaryAccumulator(compare_truth='truth/wheel_loads' in topics.truth)
+        summary = SummaryAccumulator.for_params(
+            params, compare_truth='truth/wheel_loads' in topics.truth, settings=settings.summary)
         inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
         truth = TruthReader(reader, topics.truth, source=bag)
         outputs = {output.topic: topic_name(topics.namespace, output.topic) for output in OUTPUTS}

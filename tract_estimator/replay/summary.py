@@ -1,24 +1,144 @@
-"""The summary of a replay: counts, margins, time over the limit, load error against truth.
+"""The summary of a replay: counts, margins, slip, friction, events, load error against truth.
 
 Durations weight each output by the time to the next wheel-speed stamp (the last one by the
 median period). Times are seconds since the first input's stamp.
+
+Slip is the driven wheels' slip in the drive direction
+(:func:`tract_estimator.core.slip.drive_slip`: the worst driven wheel, positive when it spins
+in the engaged gear's direction). Episodes (:class:`ReplayEvent`) are runs of consecutive OK
+outputs that are beyond the limit (margin < 0), whose slip exceeds
+:attr:`SummarySettings.slip_threshold` (wheelspin), or whose friction estimate is below the
+prior (``road.friction_coefficient``) by more than :attr:`SummarySettings.friction_drop_fraction`
+(a friction drop). Each lasts from its first output's stamp to the next output's stamp (the
+last output of the bag weighs the median period), so an episode's duration is the time its
+outputs count for in :attr:`ReplaySummary.time_over_limit_s` or
+:attr:`ReplaySummary.slip_above_threshold_s`.
 """
 
 from __future__ import annotations
 
 import math
 from array import array
-from dataclasses import asdict, dataclass
-from typing import Any
+from dataclasses import asdict, dataclass, field
+from enum import StrEnum
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from tract_estimator.core.friction import FrictionSource
+from tract_estimator.core.model import VehicleModel
+from tract_estimator.core.slip import drive_slip
 from tract_estimator.messages.outputs import WHEEL_NAMES
 from tract_estimator.replay.conversions import InputMessage
 from tract_estimator.runtime import InputName, OutputRecord, Status
 
+if TYPE_CHECKING:
+    from tract_estimator.core.params import TractionParams
+
 TRUTH_MATCH_TOLERANCE_NS = 10_000_000
 """Largest stamp difference at which a truth sample is compared with an output [ns]."""
+
+DEFAULT_SLIP_THRESHOLD = 0.2
+"""Driven-wheel slip above which an output counts as wheelspin (just past the tires' peak)."""
+DEFAULT_FRICTION_DROP_FRACTION = 0.1
+"""A friction estimate this fraction below the prior counts as a friction drop."""
+TEXT_EVENTS = 10
+"""Events listed in the text summary; ``--json`` lists them all."""
+
+
+@dataclass(frozen=True, slots=True)
+class SummarySettings:
+    """What the summary counts as wheelspin and as a friction drop.
+
+    Attributes:
+        slip_threshold: Driven-wheel slip above which an OK output is wheelspin [-], > 0.
+        friction_drop_fraction: An OK output whose friction estimate is below
+            ``(1 - friction_drop_fraction)`` times the prior is in a friction drop, in (0, 1).
+
+    Raises:
+        ValueError: A value out of its range (the message names it).
+    """
+
+    slip_threshold: float = DEFAULT_SLIP_THRESHOLD
+    friction_drop_fraction: float = DEFAULT_FRICTION_DROP_FRACTION
+
+    def __post_init__(self) -> None:
+        """Check the ranges."""
+        if not (math.isfinite(self.slip_threshold) and self.slip_threshold > 0.0):
+            raise ValueError(f'slip threshold {self.slip_threshold!r}: must be a finite '
+                             'number > 0')
+        if not 0.0 < self.friction_drop_fraction < 1.0:
+            raise ValueError(f'friction drop fraction {self.friction_drop_fraction!r}: must '
+                             'be in (0, 1)')
+
+
+class EventKind(StrEnum):
+    """What an episode of a replay is."""
+
+    OVER_LIMIT = 'over_limit'
+    """OK outputs beyond the traction limit (margin < 0)."""
+    WHEELSPIN = 'wheelspin'
+    """OK outputs whose driven-wheel slip exceeds the slip threshold."""
+    FRICTION_DROP = 'friction_drop'
+    """OK outputs whose friction estimate is below the prior by the drop fraction."""
+
+
+_KIND_ORDER = {kind: index for index, kind in enumerate(EventKind)}
+
+
+@dataclass(frozen=True, slots=True)
+class ReplayEvent:
+    """One episode: consecutive OK outputs over the limit, in wheelspin or in a friction drop.
+
+    Attributes:
+        kind: ``over_limit``, ``wheelspin`` or ``friction_drop`` (:class:`EventKind`).
+        start_s: Stamp of its first output [s since the first input stamp].
+        end_s: Stamp of the output after its last one; for an episode that lasts to the end
+            of the bag, the last stamp plus the median period [s since the first input stamp].
+        duration_s: ``end - start`` [s], from the integer stamps.
+        outputs: Outputs in the episode.
+        gear: Gear of its first output.
+        speed_mps: Speed estimate at its first output [m/s].
+        min_margin: Smallest traction margin during it [-].
+        peak_slip: Largest driven-wheel slip during it [-].
+        friction_coefficient: Lowest friction estimate during it [-].
+        friction_std: 1-sigma of that estimate [-].
+    """
+
+    kind: str
+    start_s: float
+    end_s: float
+    duration_s: float
+    outputs: int
+    gear: int
+    speed_mps: float
+    min_margin: float
+    peak_slip: float
+    friction_coefficient: float
+    friction_std: float
+
+
+@dataclass(frozen=True, slots=True)
+class FrictionIdentification:
+    """One identification of the road's friction: a stretch of outputs with source PEAK.
+
+    Attributes:
+        time_s: When the source became PEAK [s since the first input stamp].
+        friction_coefficient: The estimate at the last output of the stretch: the value
+            identified, which the estimate keeps afterwards until it relaxes [-].
+        friction_std: Its 1-sigma [-].
+        source: The source of that value: ``peak``.
+        previous_friction_coefficient: The estimate just before the stretch [-] (the prior
+            when the stretch starts the bag).
+        previous_source: Its source: ``prior`` or ``lower_bound``.
+    """
+
+    time_s: float
+    friction_coefficient: float
+    friction_std: float
+    source: str
+    previous_friction_coefficient: float
+    previous_source: str
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,6 +177,18 @@ class ReplaySummary:
         min_margin_time_s: When it occurred [s since the first input stamp].
         time_over_limit_s: Time with OK outputs beyond the limit (margin < 0) [s].
         cap_active_s: Time the published cap was active [s].
+        slip_threshold: The slip threshold of the wheelspin figures [-].
+        peak_slip: Largest driven-wheel slip in the drive direction among OK outputs (None
+            without any) [-].
+        peak_slip_time_s: When it occurred [s since the first input stamp].
+        slip_above_threshold_s: Time with OK outputs whose driven slip exceeds
+            ``slip_threshold`` [s].
+        min_friction_coefficient: Lowest friction estimate among OK outputs (None without
+            any) [-].
+        friction_identifications: Each stretch of outputs with friction source PEAK, in time
+            order.
+        events: Every episode over the limit, of wheelspin and of a friction drop, by start
+            time (then in that order of kinds).
         truth_compared: OK outputs compared with a truth load sample (0 without truth).
         load_errors: Per-wheel load error against truth; empty without truth topics.
         interrupted: Whether the replay was stopped before the end of the bag.
@@ -74,9 +206,23 @@ class ReplaySummary:
     min_margin_time_s: float | None
     time_over_limit_s: float
     cap_active_s: float
+    slip_threshold: float
+    peak_slip: float | None
+    peak_slip_time_s: float | None
+    slip_above_threshold_s: float
+    min_friction_coefficient: float | None
+    friction_identifications: tuple[FrictionIdentification, ...]
+    events: tuple[ReplayEvent, ...]
     truth_compared: int
     load_errors: tuple[WheelLoadError, ...]
     interrupted: bool
+
+    def event_counts(self) -> dict[str, int]:
+        """Episodes per kind, every kind listed."""
+        counts = dict.fromkeys((kind.value for kind in EventKind), 0)
+        for event in self.events:
+            counts[event.kind] += 1
+        return counts
 
     def as_dict(self) -> dict[str, Any]:
         """The summary as plain JSON-compatible data (infinities become strings)."""
@@ -106,6 +252,27 @@ class ReplaySummary:
             lines.append(f'margin     min {self.min_margin:.3f} at {self.min_margin_time_s:.2f} s'
                          f'; over the limit {self.time_over_limit_s:.2f} s')
         lines.append(f'torque cap active {self.cap_active_s:.2f} s')
+        if self.peak_slip is not None:
+            lines.append(f'slip       driven wheels peak {self.peak_slip:.3f} at '
+                         f'{self.peak_slip_time_s:.2f} s; above {self.slip_threshold:g} for '
+                         f'{self.slip_above_threshold_s:.2f} s')
+        if self.min_friction_coefficient is not None:
+            found = ', '.join(f'{item.friction_coefficient:.3f} at {item.time_s:.2f} s'
+                              for item in self.friction_identifications[:TEXT_EVENTS])
+            more = len(self.friction_identifications) - TEXT_EVENTS
+            lines.append(f'friction   lowest estimate {self.min_friction_coefficient:.3f}; '
+                         f'{len(self.friction_identifications)} identified (source peak)'
+                         + (f': {found}' if found else '')
+                         + (f', {more} more' if more > 0 else ''))
+        lines.append('events     ' + ', '.join(f'{count} {kind.replace("_", " ")}'
+                                               for kind, count in self.event_counts().items()))
+        for event in self.events[:TEXT_EVENTS]:
+            lines.append(f'  {event.kind:<13} {event.start_s:6.2f} .. {event.end_s:6.2f} s '
+                         f'gear {event.gear:2d} {event.speed_mps:6.2f} m/s  margin min '
+                         f'{event.min_margin:7.3f}  slip peak {event.peak_slip:6.3f}  mu '
+                         f'{event.friction_coefficient:.3f}')
+        if len(self.events) > TEXT_EVENTS:
+            lines.append(f'  ... {len(self.events) - TEXT_EVENTS} more (--json lists them all)')
         if self.load_errors:
             lines.append(f'loads vs truth ({self.truth_compared} samples):')
             for error in self.load_errors:
@@ -115,38 +282,117 @@ class ReplaySummary:
         return '\n'.join(lines)
 
 
+class _Episode:
+    """An episode still open: its first output and the extremes so far."""
+
+    __slots__ = ('friction_coefficient', 'friction_std', 'gear', 'min_margin', 'outputs',
+                 'peak_slip', 'speed_mps', 'start_ns')
+
+    def __init__(self, record: OutputRecord, slip: float) -> None:
+        self.start_ns = record.stamp_ns
+        self.gear = record.gear
+        self.speed_mps = record.speed_mps
+        self.outputs = 1
+        self.min_margin = record.margin
+        self.peak_slip = slip
+        self.friction_coefficient = record.friction_coefficient
+        self.friction_std = record.friction_std
+
+    def take(self, record: OutputRecord, slip: float) -> None:
+        self.outputs += 1
+        self.min_margin = min(self.min_margin, record.margin)
+        self.peak_slip = max(self.peak_slip, slip)
+        if record.friction_coefficient < self.friction_coefficient:
+            self.friction_coefficient = record.friction_coefficient
+            self.friction_std = record.friction_std
+
+
+@dataclass(slots=True)
+class _Identification:
+    """A stretch of PEAK outputs still open."""
+
+    start_ns: int
+    coefficient: float
+    std: float
+    previous_coefficient: float
+    previous_source: FrictionSource
+
+
+@dataclass(slots=True)
+class _Closed:
+    """Episodes and identifications that have ended, with stamps still in nanoseconds."""
+
+    events: list[tuple[EventKind, _Episode, int | None]] = field(default_factory=list)
+    """Kind, episode and the stamp of the output after it (None: open at the end)."""
+    identifications: list[_Identification] = field(default_factory=list)
+
+
 class SummaryAccumulator:
     """The numbers of a :class:`ReplaySummary`, kept as running totals while replaying.
 
     Every replay (offline, live) and ``tract fleet`` summarise through this one class. Memory
     grows by 4 bytes per output (the stamp gaps, for the median period that weights the last
-    output) and, only with ``compare_truth``, by the stamps and loads of the truth and of the
-    OK outputs (80 bytes per pair) for the nearest-stamp comparison; not by whole rows of
-    Python objects.
+    output), by one small record per episode and friction identification, and, only with
+    ``compare_truth``, by the stamps and loads of the truth and of the OK outputs (80 bytes per
+    pair) for the nearest-stamp comparison; not by whole rows of Python objects.
+
+    Args:
+        compare_truth: Keep the OK outputs' loads for the comparison with truth loads.
+        driven_wheels: Which wheels the engine drives, front_left .. rear_right (the slip
+            figures take the worst of these).
+        prior_friction_coefficient: The friction the estimator starts from
+            (``road.friction_coefficient``), the reference of a friction drop [-].
+        settings: Slip threshold and friction-drop fraction.
     """
 
-    def __init__(self, *, compare_truth: bool) -> None:
+    def __init__(self, *, compare_truth: bool, driven_wheels: tuple[bool, bool, bool, bool],
+                 prior_friction_coefficient: float,
+                 settings: SummarySettings | None = None) -> None:
         """Start with nothing seen; keep OK outputs' loads only to ``compare_truth``."""
         self.copied_messages = 0
+        self.settings = settings or SummarySettings()
         self._compare_truth = compare_truth
+        self._driven = driven_wheels
+        self._prior = prior_friction_coefficient
+        self._drop_below = (1.0 - self.settings.friction_drop_fraction) * (
+            prior_friction_coefficient)
         self._inputs = dict.fromkeys(InputName, 0)
         self._first_stamp_ns: int | None = None
         self._first_log_ns: int | None = None
         self._last_log_ns: int | None = None
         self._status_counts = dict.fromkeys(Status, 0)
         self._outputs = 0
-        self._previous: tuple[int, bool, bool] | None = None
-        """Stamp of the previous output, whether it was OK beyond the limit, cap active."""
+        self._previous: tuple[int, bool, bool, bool] | None = None
+        """Stamp of the previous output; whether it was OK beyond the limit, cap active, OK
+        with slip above the threshold."""
         self._gaps_ns = array('i')
         """Stamp gaps [ns]; 32 bits while they fit (4 bytes per output at any usual rate)."""
         self._over_s: float = 0
         self._active_s: float = 0
+        self._slip_s: float = 0
         self._min_margin: float | None = None
         self._min_margin_stamp_ns = 0
+        self._peak_slip: float | None = None
+        self._peak_slip_stamp_ns = 0
+        self._min_friction: float | None = None
+        self._open: dict[EventKind, _Episode] = {}
+        self._closed = _Closed()
+        self._identification: _Identification | None = None
+        self._friction = (prior_friction_coefficient, FrictionSource.PRIOR)
+        """The previous output's friction estimate and source."""
         self._truth_stamps = array('q')
         self._truth_loads = array('d')
         self._ok_stamps = array('q')
         self._ok_loads = array('d')
+
+    @classmethod
+    def for_params(cls, params: TractionParams, *, compare_truth: bool,
+                   settings: SummarySettings | None = None) -> SummaryAccumulator:
+        """An accumulator for a replay of the vehicle ``params`` describes."""
+        return cls(compare_truth=compare_truth,
+                   driven_wheels=VehicleModel.from_params(params).driven_wheels,
+                   prior_friction_coefficient=params.road.friction_coefficient,
+                   settings=settings)
 
     def add_input(self, message: InputMessage) -> None:
         """Count an input message."""
@@ -161,30 +407,74 @@ class SummaryAccumulator:
         """Take one output into the totals."""
         stamp = record.stamp_ns
         if self._previous is not None:
-            earlier, over, active = self._previous
+            earlier, over, active, spinning = self._previous
             try:
                 self._gaps_ns.append(stamp - earlier)
             except OverflowError:  # a gap beyond +-2.1 s: widen to 64 bits, once
                 self._gaps_ns = array('q', self._gaps_ns)
                 self._gaps_ns.append(stamp - earlier)
-            self._weigh((stamp - earlier) * 1e-9, over, active)
+            self._weigh((stamp - earlier) * 1e-9, over, active, spinning)
         self._outputs += 1
         self._status_counts[record.status] += 1
         margin = record.margin
         ok = record.status == Status.OK
+        spinning = False
         if ok:
             if self._min_margin is None or margin < self._min_margin:
                 self._min_margin, self._min_margin_stamp_ns = margin, stamp
+            slip = drive_slip(record.slip_ratio, self._driven, record.gear)
+            if self._peak_slip is None or slip > self._peak_slip:
+                self._peak_slip, self._peak_slip_stamp_ns = slip, stamp
+            spinning = slip > self.settings.slip_threshold
+            friction = record.friction_coefficient
+            if self._min_friction is None or friction < self._min_friction:
+                self._min_friction = friction
+            self._episode(EventKind.OVER_LIMIT, margin < 0.0, record, slip)
+            self._episode(EventKind.WHEELSPIN, spinning, record, slip)
+            self._episode(EventKind.FRICTION_DROP, friction < self._drop_below, record, slip)
             if self._compare_truth:
                 self._ok_stamps.append(stamp)
                 self._ok_loads.extend(record.wheel_loads_n)
-        self._previous = (stamp, ok and margin < 0.0, record.cap_active)
+        else:
+            for kind in tuple(self._open):
+                self._closed.events.append((kind, self._open.pop(kind), stamp))
+        self._identify(record)
+        self._previous = (stamp, ok and margin < 0.0, record.cap_active, spinning)
 
-    def _weigh(self, duration_s: float, over: bool, active: bool) -> None:
+    def _episode(self, kind: EventKind, inside: bool, record: OutputRecord,
+                 slip: float) -> None:
+        episode = self._open.get(kind)
+        if inside:
+            if episode is None:
+                self._open[kind] = _Episode(record, slip)
+            else:
+                episode.take(record, slip)
+        elif episode is not None:
+            self._closed.events.append((kind, self._open.pop(kind), record.stamp_ns))
+
+    def _identify(self, record: OutputRecord) -> None:
+        source = record.friction_source
+        current = self._identification
+        if source is FrictionSource.PEAK:
+            if current is None:
+                previous, previous_source = self._friction
+                current = self._identification = _Identification(
+                    start_ns=record.stamp_ns, coefficient=0.0, std=0.0,
+                    previous_coefficient=previous, previous_source=previous_source)
+            current.coefficient, current.std = (record.friction_coefficient,
+                                                record.friction_std)
+        elif current is not None:
+            self._closed.identifications.append(current)
+            self._identification = None
+        self._friction = (record.friction_coefficient, source)
+
+    def _weigh(self, duration_s: float, over: bool, active: bool, spinning: bool) -> None:
         if over:
             self._over_s += duration_s
         if active:
             self._active_s += duration_s
+        if spinning:
+            self._slip_s += duration_s
 
     def add_truth_loads(self, stamp_ns: int, loads_n: tuple[float, float, float, float]) -> None:
         """Keep a ``truth/wheel_loads`` sample for the comparison."""
@@ -226,29 +516,71 @@ class SummaryAccumulator:
                                          rms_pct=rms * scale, max_pct=largest * scale))
         return pairs, tuple(errors)
 
+    def _median_gap_s(self) -> float:
+        """The median stamp gap [s]: the weight of the last output (0 with one output)."""
+        if not self._gaps_ns:
+            return 0.0
+        ordered = np.frombuffer(self._gaps_ns, dtype=np.dtype(f'i{self._gaps_ns.itemsize}'))
+        ordered.sort()  # in place: no second copy of the gaps at the peak
+        middle = ordered.size // 2
+        if ordered.size % 2:
+            return int(ordered[middle]) * 1e-9
+        return (int(ordered[middle - 1]) * 1e-9 + int(ordered[middle]) * 1e-9) / 2
+
+    def _events(self, last_s: float) -> tuple[ReplayEvent, ...]:
+        first = self._first_stamp_ns or 0
+        last_stamp = self._previous[0] if self._previous is not None else first
+        pending = [*self._closed.events, *((kind, episode, None)
+                                           for kind, episode in self._open.items())]
+        pending.sort(key=lambda item: (item[1].start_ns, _KIND_ORDER[item[0]]))
+        events = []
+        for kind, episode, end_ns in pending:
+            if end_ns is None:
+                duration = (last_stamp - episode.start_ns) * 1e-9 + last_s
+            else:
+                duration = (end_ns - episode.start_ns) * 1e-9
+            start = (episode.start_ns - first) * 1e-9
+            end = ((end_ns - first) * 1e-9 if end_ns is not None
+                   else (last_stamp - first) * 1e-9 + last_s)
+            events.append(ReplayEvent(
+                kind=kind.value, start_s=start, end_s=end, duration_s=duration,
+                outputs=episode.outputs, gear=episode.gear, speed_mps=episode.speed_mps,
+                min_margin=episode.min_margin, peak_slip=episode.peak_slip,
+                friction_coefficient=episode.friction_coefficient,
+                friction_std=episode.friction_std))
+        return tuple(events)
+
+    def _identifications(self) -> tuple[FrictionIdentification, ...]:
+        first = self._first_stamp_ns or 0
+        found = [*self._closed.identifications]
+        if self._identification is not None:
+            found.append(self._identification)
+        return tuple(FrictionIdentification(
+            time_s=(item.start_ns - first) * 1e-9, friction_coefficient=item.coefficient,
+            friction_std=item.std, source=FrictionSource.PEAK.name.lower(),
+            previous_friction_coefficient=item.previous_coefficient,
+            previous_source=item.previous_source.name.lower()) for item in found)
+
     def summary(self, *, bag: str, output: str, namespace: str,
                 interrupted: bool) -> ReplaySummary:
         """The summary of everything taken in."""
-        over, active = self._over_s, self._active_s
+        over, active, spinning = self._over_s, self._active_s, self._slip_s
+        last = self._median_gap_s()
         if self._previous is not None:
-            last = 0.0
-            if self._gaps_ns:
-                ordered = np.frombuffer(self._gaps_ns, dtype=np.dtype(
-                    f'i{self._gaps_ns.itemsize}'))
-                ordered.sort()  # in place: no second copy of the gaps at the peak
-                middle = ordered.size // 2
-                if ordered.size % 2:
-                    last = int(ordered[middle]) * 1e-9
-                else:
-                    last = (int(ordered[middle - 1]) * 1e-9 + int(ordered[middle]) * 1e-9) / 2
-            _, last_over, last_active = self._previous
+            _, last_over, last_active, last_spinning = self._previous
             if last_over:
                 over += last
             if last_active:
                 active += last
+            if last_spinning:
+                spinning += last
+        first = self._first_stamp_ns or 0
         min_time = None
         if self._min_margin is not None:
-            min_time = (self._min_margin_stamp_ns - (self._first_stamp_ns or 0)) * 1e-9
+            min_time = (self._min_margin_stamp_ns - first) * 1e-9
+        slip_time = None
+        if self._peak_slip is not None:
+            slip_time = (self._peak_slip_stamp_ns - first) * 1e-9
         compared, load_errors = self._load_errors()
         span = 0.0
         if self._first_log_ns is not None and self._last_log_ns is not None:
@@ -260,5 +592,8 @@ class SummaryAccumulator:
             status_counts={member.name.lower(): count
                            for member, count in self._status_counts.items()},
             min_margin=self._min_margin, min_margin_time_s=min_time, time_over_limit_s=over,
-            cap_active_s=active, truth_compared=compared, load_errors=load_errors,
-            interrupted=interrupted)
+            cap_active_s=active, slip_threshold=self.settings.slip_threshold,
+            peak_slip=self._peak_slip, peak_slip_time_s=slip_time,
+            slip_above_threshold_s=spinning, min_friction_coefficient=self._min_friction,
+            friction_identifications=self._identifications(), events=self._events(last),
+            truth_compared=compared, load_errors=load_errors, interrupted=interrupted)
