@@ -25,6 +25,7 @@ SUBCOMMAND_MODULES = (
     'tract_estimator.cli.sim',
     'tract_estimator.cli.replay',
     'tract_estimator.cli.repair',
+    'tract_estimator.cli.fleet',
     'tract_estimator.cli.import_can',
     'tract_estimator.cli.prototype',
     'tract_estimator.cli.param',

@@ -1,0 +1,127 @@
+"""The work of one fleet task: one bag replayed on a worker, its summary or its error.
+
+:func:`replay_bag` runs in a Dask worker process. It calls the offline replay through
+:func:`run_replay`, the one place that names the replay function, so that a faster entry
+point with the same summary can take its place. A bag that cannot be read (missing,
+corrupt, truncated, foreign: :class:`~tract_estimator.bag.errors.BagError`) or cannot be
+fetched or written (:class:`OSError`) is not an exception of the task but its outcome: the
+one-line error its row shows. Anything else (a bug) fails the task, and the client writes
+that error into the row instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from tract_estimator.bag.errors import BagError
+from tract_estimator.fleet.errors import FleetError
+from tract_estimator.fleet.storage import local_copy
+from tract_estimator.replay.offline import replay_offline
+
+if TYPE_CHECKING:
+    from tract_estimator.core.params import TractionParams
+    from tract_estimator.fleet.sources import BagJob
+    from tract_estimator.replay.offline import ReplaySettings
+    from tract_estimator.replay.summary import ReplaySummary
+
+PARTIAL_SUFFIX = '.partial'
+"""Ending of a per-bag output while it is written, before it is renamed into place."""
+
+
+@dataclass(frozen=True, slots=True)
+class BagTask:
+    """What a worker needs to replay one bag.
+
+    Attributes:
+        job: The bag and parameter file, as given and as read.
+        params: The vehicle parameters, loaded once by the client from the parameter file.
+        settings: Estimator settings of that file, namespace and summary settings.
+        out_path: Where to write the replay's output bag (``--out-dir``); None for none.
+    """
+
+    job: BagJob
+    params: TractionParams
+    settings: ReplaySettings
+    out_path: str | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class BagOutcome:
+    """What came of one task.
+
+    Attributes:
+        job: The task's job.
+        summary: The replay's summary (``bag`` is the job's ``bag_path``, ``output`` the
+            per-bag output or ''); None when the bag could not be replayed.
+        error: The one-line reason it could not; '' when it replayed.
+        replay_s: Wall time of the task on the worker [s].
+    """
+
+    job: BagJob
+    summary: ReplaySummary | None
+    error: str
+    replay_s: float
+
+
+def one_line(text: str) -> str:
+    """``text`` with its line breaks turned into ``'; '``, for a table cell."""
+    return '; '.join(line.strip() for line in str(text).splitlines() if line.strip())
+
+
+def run_replay(bag: Path, params: TractionParams, out: Path,
+               settings: ReplaySettings) -> ReplaySummary:
+    """Replay ``bag`` into ``out``: the one call of the replay in fleet runs."""
+    return replay_offline(bag, params, out, settings=settings)
+
+
+def _staged_replay(bag: Path, task: BagTask) -> ReplaySummary:
+    """Replay into the per-bag output under a temporary name, renamed when complete."""
+    assert task.out_path is not None
+    final = Path(task.out_path)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    staging = final.with_name(f'.{final.name}.{os.getpid()}{PARTIAL_SUFFIX}')
+    try:
+        summary = run_replay(bag, task.params, staging, task.settings)
+        os.replace(staging, final)
+    finally:
+        staging.unlink(missing_ok=True)
+    return dataclasses.replace(summary, output=str(final))
+
+
+def _scratch_replay(bag: Path, task: BagTask) -> ReplaySummary:
+    """Replay into a temporary file of the worker, removed after: only the summary counts."""
+    descriptor, name = tempfile.mkstemp(prefix='tract-fleet-', suffix='.mcap')
+    os.close(descriptor)
+    try:
+        summary = run_replay(bag, task.params, Path(name), task.settings)
+    finally:
+        os.unlink(name)
+    return dataclasses.replace(summary, output='')
+
+
+def replay_bag(task: BagTask) -> BagOutcome:
+    """Replay one bag on a worker; its summary, or the reason it could not be replayed."""
+    started = time.perf_counter()
+    job = task.job
+    if job.error:
+        return BagOutcome(job=job, summary=None, error=job.error, replay_s=0.0)
+    try:
+        with local_copy(job.bag_path) as bag:
+            summary = (_staged_replay(bag, task) if task.out_path is not None
+                       else _scratch_replay(bag, task))
+    except (BagError, FleetError) as err:
+        return BagOutcome(job=job, summary=None, error=one_line(str(err)),
+                          replay_s=time.perf_counter() - started)
+    except OSError as err:
+        reason = err.strerror or str(err)
+        where = err.filename if err.filename is not None else job.bag_path
+        return BagOutcome(job=job, summary=None, error=one_line(f'{where}: {reason}'),
+                          replay_s=time.perf_counter() - started)
+    return BagOutcome(job=job, summary=dataclasses.replace(summary, bag=job.bag_path),
+                      error='', replay_s=time.perf_counter() - started)
