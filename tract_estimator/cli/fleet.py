@@ -16,6 +16,7 @@ from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
 from tract_estimator.fleet.errors import FleetError
 from tract_estimator.fleet.storage import is_url, local_copy
+from tract_estimator.fleet.task import one_line
 from tract_estimator.replay.summary import DEFAULT_SLIP_THRESHOLD, SummarySettings
 
 
@@ -111,7 +112,7 @@ def run(arguments: argparse.Namespace) -> int:
         else:
             jobs = jobs_from_manifest(arguments.manifest, reserved=RESERVED_NAMES)
     except (ParameterFileError, FleetError) as err:
-        print(f'tract fleet: {err}', file=sys.stderr)
+        print(f'tract fleet: {one_line(str(err))}', file=sys.stderr)
         return ExitCode.BAD_INPUT
     except OSError as err:
         print(f'tract fleet: {arguments.params}: {err.strerror or err}', file=sys.stderr)

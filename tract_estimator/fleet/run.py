@@ -154,10 +154,19 @@ def _size(path: str) -> int:
         return 0
 
 
-class _Cluster:
-    """The embedded LocalCluster or a connection to a running scheduler."""
+class FleetCluster:
+    """The embedded LocalCluster, or a connection to a running scheduler.
+
+    Args:
+        settings: ``scheduler`` to connect to one; otherwise ``workers`` worker processes
+            (one per core when None) of one thread each, everything on 127.0.0.1.
+
+    Raises:
+        FleetError: The scheduler cannot be reached within 10 s.
+    """
 
     def __init__(self, settings: FleetSettings) -> None:
+        """Start the cluster or connect to it."""
         from distributed import Client, LocalCluster
 
         self.cluster: LocalCluster | None = None
@@ -177,11 +186,6 @@ class _Cluster:
                 silence_logs=logging.ERROR)
         self.client = Client(self.cluster)
         self.description = f'an embedded LocalCluster, {workers} worker processes on {LOOPBACK}'
-
-    def threads(self) -> int:
-        """Worker threads now in the cluster."""
-        info = self.client.scheduler_info()
-        return sum(int(worker.get('nthreads', 1)) for worker in info['workers'].values())
 
     def close(self) -> None:
         """Disconnect; stop the embedded cluster."""
@@ -272,8 +276,10 @@ def run_fleet(jobs: Sequence[BagJob], settings: FleetSettings, *,
         entry = loaded[job.params_path]
         assert entry.params is not None and entry.estimator is not None
         out_path = (None if settings.bags_out_dir is None
-                    else str(settings.bags_out_dir / names[job.key]))
-        return BagTask(job=job, params=entry.params, out_path=out_path, settings=ReplaySettings(
+                    else os.path.abspath(settings.bags_out_dir / names[job.key]))
+        read_path = job.bag_path if is_url(job.bag_path) else os.path.abspath(job.bag_path)
+        return BagTask(job=job, params=entry.params, read_path=read_path, out_path=out_path,
+                       settings=ReplaySettings(
             estimator=entry.estimator, namespace=settings.namespace, summary=settings.summary))
 
     cluster = None
@@ -283,7 +289,7 @@ def run_fleet(jobs: Sequence[BagJob], settings: FleetSettings, *,
     try:
         if queued and not stop():
             if client is None:
-                cluster = _Cluster(settings)
+                cluster = FleetCluster(settings)
                 client, description = cluster.client, cluster.description
             threads = sum(int(worker.get('nthreads', 1))
                           for worker in client.scheduler_info()['workers'].values())

@@ -253,7 +253,7 @@ def jobs_from_manifest(path: str, *, reserved: frozenset[str] = frozenset()) -> 
     if missing:
         raise FleetError(f'{path}: the manifest has no column {" or ".join(missing)} '
                          f'(its columns: {", ".join(columns) or "none"})')
-    clashes = sorted(set(columns) & reserved)
+    clashes = sorted(set(columns) & reserved - {MANIFEST_BAG, MANIFEST_PARAMS, MANIFEST_VEHICLE})
     if clashes:
         raise FleetError(f'{path}: manifest column {clashes[0]!r} is a column of the tables; '
                          'rename it')

@@ -42,12 +42,16 @@ class BagTask:
         job: The bag and parameter file, as given and as read.
         params: The vehicle parameters, loaded once by the client from the parameter file.
         settings: Estimator settings of that file, namespace and summary settings.
-        out_path: Where to write the replay's output bag (``--out-dir``); None for none.
+        read_path: Where the worker reads the bag: ``job.bag_path`` made absolute by the
+            client, since a worker's working folder is not the client's.
+        out_path: Where to write the replay's output bag (``--out-dir``, absolute); None for
+            none.
     """
 
     job: BagJob
     params: TractionParams
     settings: ReplaySettings
+    read_path: str
     out_path: str | None = None
 
 
@@ -112,7 +116,7 @@ def replay_bag(task: BagTask) -> BagOutcome:
     if job.error:
         return BagOutcome(job=job, summary=None, error=job.error, replay_s=0.0)
     try:
-        with local_copy(job.bag_path) as bag:
+        with local_copy(task.read_path) as bag:
             summary = (_staged_replay(bag, task) if task.out_path is not None
                        else _scratch_replay(bag, task))
     except (BagError, FleetError) as err:
