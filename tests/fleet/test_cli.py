@@ -35,7 +35,7 @@ def test_every_bag_read_exits_0(fleet: Fleet, cluster: FleetCluster, tmp_path: P
     result = tract('fleet', fleet.root / 'scenarios' / 'rwd_dry_launch.mcap',
                    fleet.root / 'drives', '--params', PARAMS, '--out', tmp_path / 'out',
                    '--out-dir', tmp_path / 'bags', '--scheduler',
-                   cluster.client.scheduler.address)
+                   cluster.address)
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith('fleet      6 bags in the tables: 6 replayed, 0 not')
     for name in ('bags.parquet', 'bags.csv', 'events.parquet', 'events.csv', 'overview.html'):
@@ -61,7 +61,7 @@ def test_relative_manifest_with_bad_bags_exits_2(fleet: Fleet, cluster: FleetClu
     """A manifest named relative to the working folder: paths from its folder; exit 2."""
     result = tract('fleet', '--manifest', f'{fleet.root.name}/manifest.csv', '--out',
                    tmp_path / 'out', '--out-dir', tmp_path / 'bags', '--scheduler',
-                   cluster.client.scheduler.address, cwd=fleet.root.parent)
+                   cluster.address, cwd=fleet.root.parent)
     assert result.returncode == 2, result.stderr
     table = pq.read_table(tmp_path / 'out' / 'bags.parquet').to_pylist()
     paths = {row['bag']: row['bag_path'] for row in table}
@@ -140,7 +140,7 @@ def test_ctrl_c_leaves_readable_tables_and_resume_completes(cluster: FleetCluste
     assert not any(table.column('error').to_pylist())
     assert '(interrupted)' in stdout
     resumed = tract('fleet', folder, '--params', PARAMS, '--out', out, '--resume',
-                    '--scheduler', cluster.client.scheduler.address)
+                    '--scheduler', cluster.address)
     assert resumed.returncode == 0, resumed.stderr
     assert f'({table.num_rows} already done)' in resumed.stdout
     complete = pq.read_table(out / 'bags.parquet').to_pylist()

@@ -187,6 +187,11 @@ class FleetCluster:
         self.client = Client(self.cluster)
         self.description = f'an embedded LocalCluster, {workers} worker processes on {LOOPBACK}'
 
+    @property
+    def address(self) -> str:
+        """The scheduler's address (``tcp://127.0.0.1:PORT`` for the embedded cluster)."""
+        return str(self.client.scheduler_info()['address'])
+
     def close(self) -> None:
         """Disconnect; stop the embedded cluster."""
         self.client.close()

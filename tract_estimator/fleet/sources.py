@@ -75,8 +75,8 @@ def _has_glob(text: str) -> bool:
 
 
 def _join(folder: str, name: str) -> str:
-    """``name`` under ``folder`` as a caller wrote it (``'' + x`` is ``x``)."""
-    if not folder:
+    """``name`` under ``folder`` as a caller wrote it (``''`` and ``.`` add nothing)."""
+    if folder in ('', '.', './'):
         return name
     return f'{folder.rstrip("/")}/{name}'
 
