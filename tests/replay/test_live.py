@@ -7,6 +7,7 @@ bytes, the live ones followed by the zero padding rmw_fastrtps adds up to a mult
 
 from __future__ import annotations
 
+import csv
 import math
 import os
 import signal
@@ -170,6 +171,28 @@ def test_cli_reports_what_the_node_refuses(tract_command: list[str], live_env: d
     assert 'exited with code 1 at start-up' in result.stderr
     assert 'diagnostics.period_s = 1' in result.stderr
     assert 'Traceback' not in result.stderr
+
+
+def test_cli_live_csv_writes_the_diagnostics(tract_command: list[str], live_env: dict[str, str],
+                                             tmp_path: Path) -> None:
+    """--live --csv: diagnostics.csv beside the topics' files, one row per status, OK here."""
+    bag = REPO / 'bags' / 'rwd_dry_launch.mcap'
+    result = _tract(tract_command, live_env, 'replay', bag, '--params',
+                    REPO / 'config' / 'gillespie_rwd.yaml', '--out', tmp_path / 'out.mcap',
+                    '--live', '--csv', tmp_path / 'csv')
+    assert result.returncode == 0, result.stderr
+    with (tmp_path / 'csv' / 'diagnostics.csv').open(newline='', encoding='utf-8') as stream:
+        rows = list(csv.DictReader(stream))
+    assert list(rows[0]) == ['log_time_ns', 'stamp_ns', 'time_s', 'name', 'hardware_id',
+                             'level', 'level_name', 'message', 'values']
+    assert len(rows) >= 5  # the node reports every 1 s of sim time over 10 s
+    # STALE only before the first wheel speeds ('no output yet'); OK from then on.
+    assert {row['level_name'] for row in rows[1:]} == {'OK'}
+    assert rows[0]['level_name'] in ('OK', 'STALE') and rows[0]['level'] in ('0', '3')
+    assert 'friction source=PRIOR' in rows[-1]['values'].split('; ')
+    # Without --diagnostics the bag holds no /diagnostics (the CSV has them all the same).
+    with BagReader(tmp_path / 'out.mcap') as reader:
+        assert '/diagnostics' not in {channel.topic for channel in reader.channels}
 
 
 def _processes_naming(text: str) -> list[int]:

@@ -21,6 +21,7 @@ from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
+from tract_estimator.core.model import VehicleModel
 from tract_estimator.replay.offline import ReplaySettings, replay_offline
 from tract_estimator.replay.summary import DEFAULT_SLIP_THRESHOLD, ReplaySummary, SummarySettings
 from tract_estimator.replay.tables import ReplayLog
@@ -157,6 +158,9 @@ def run(arguments: argparse.Namespace) -> int:
                 from tract_estimator.replay.plot import plot_replay  # matplotlib loads slowly
 
                 plot_replay(log, arguments.plot, title=str(arguments.bag),
+                            params_file=str(arguments.params), live=arguments.live,
+                            driven_wheels=VehicleModel.from_params(params).driven_wheels,
+                            slip_threshold=summary_settings.slip_threshold,
                             output_set=output_set)
     except HANDLED_ERRORS as err:
         progress.close()

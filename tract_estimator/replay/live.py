@@ -34,7 +34,7 @@ from tract_estimator.player.lockstep import DIAGNOSTICS_TOPIC, LiveSettings, Loc
 from tract_estimator.replay.conversions import InputMessage, to_input
 from tract_estimator.replay.offline import OUTPUTS_TYPES, BagCopier, TruthReader
 from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator, SummarySettings
-from tract_estimator.replay.tables import ReplayLog
+from tract_estimator.replay.tables import DiagnosticRow, ReplayLog
 from tract_estimator.replay.topic_matching import find_topics
 from tract_estimator.runtime import GearSample, InputName, TorqueSample
 
@@ -105,8 +105,10 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
             ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are the caller's choice.
             The player in this process uses the same ``ROS_DOMAIN_ID``; its discovery range
             is this process's environment.
-        log: Filled with every input, output and truth sample (for CSV and plots) if given.
-            The ``torque_cap`` table's torque and gear are the latest ones sent to the node.
+        log: Filled with every input, output and truth sample (for CSV and plots) if given,
+            and with the node's ``/diagnostics`` (whether or not ``record_diagnostics`` also
+            writes them into ``out_path``). The ``torque_cap`` table's torque and gear are the
+            latest ones sent to the node.
         progress: Called with the fraction of messages done, now and then.
         should_stop: Polled before each message and while waiting; when it returns True the
             replay stops, the output is finished and renamed into place, and the summary says
@@ -142,11 +144,15 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
             load_params(Path(params_file)), compare_truth='truth/wheel_loads' in topics.truth,
             settings=summary_settings)
         outputs = {relative: topic_name(topics.namespace, relative) for relative in OUTPUTS_TYPES}
+        # The player collects /diagnostics for the bag (record_diagnostics) or for the log.
         player = LockstepPlayer(params_file, topics.namespace,
-                                settings=replace(settings, namespace=topics.namespace),
+                                settings=replace(settings, namespace=topics.namespace,
+                                                 record_diagnostics=settings.record_diagnostics
+                                                 or log is not None),
                                 env=env, should_stop=stop, node_name='tract_replay_player')
         with player:
-            run = _ReplayLoop(reader, player, summary, log, stop)
+            run = _ReplayLoop(reader, player, summary, log, stop,
+                              record_diagnostics=settings.record_diagnostics)
             with BagWriter(out, inputs=(bag, params_file), output_set=output_set) as writer:
                 run.play(writer, inputs, truth, outputs, progress)
     result = summary.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
@@ -161,8 +167,10 @@ class _ReplayLoop:
     """The replay loop: copy, send each input, wait for each answer, write."""
 
     def __init__(self, reader: BagReader, player: LockstepPlayer, summary: SummaryAccumulator,
-                 log: ReplayLog | None, stop: Callable[[], bool]) -> None:
+                 log: ReplayLog | None, stop: Callable[[], bool], *,
+                 record_diagnostics: bool) -> None:
         self.reader, self.player = reader, player
+        self.record_diagnostics = record_diagnostics
         self.summary, self.log, self.stop = summary, log, stop
         self.interrupted = False
         self.diagnostics = 0
@@ -180,7 +188,7 @@ class _ReplayLoop:
                       for relative, topic in outputs.items()}
         diagnostics_id = (writer.add_topic(DIAGNOSTICS_TOPIC, DIAGNOSTICS_TYPE,
                                            qos=OfferedQos.RELIABLE)
-                          if player.settings.record_diagnostics else None)
+                          if self.record_diagnostics else None)
         for message in copier.messages(progress=progress, should_stop=self.stop):
             channel = message.channel
             summary.copied_messages += 1
@@ -225,9 +233,31 @@ class _ReplayLoop:
             self.gear = sample.gear
 
     def _write_diagnostics(self, writer: BagWriter, channel_id: int | None) -> None:
-        if channel_id is None:
+        """Record the diagnostics received: into the bag (``--diagnostics``) and the log."""
+        if channel_id is None and self.log is None:
             return
         received = self.player.take_diagnostics()
         for data in received:
-            writer.write(channel_id, self.sim_time_ns, data)
-        self.diagnostics += len(received)
+            if channel_id is not None:
+                writer.write(channel_id, self.sim_time_ns, data)
+            if self.log is not None:
+                _log_diagnostics(self.log, self.sim_time_ns, data)
+        if channel_id is not None:
+            self.diagnostics += len(received)
+
+
+def _log_diagnostics(log: ReplayLog, log_time_ns: int, data: bytes) -> None:
+    """One row per status of a ``DiagnosticArray`` (CDR) into the log."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.serialization import deserialize_message
+
+    message = deserialize_message(data, DiagnosticArray)
+    stamp = header_stamp_ns(message)
+    for status in message.status:
+        level = status.level
+        log.add_diagnostic(DiagnosticRow(
+            log_time_ns=log_time_ns, stamp_ns=stamp, name=str(status.name),
+            hardware_id=str(status.hardware_id),
+            level=level[0] if isinstance(level, bytes) else int(level),
+            message=str(status.message),
+            values=tuple((str(pair.key), str(pair.value)) for pair in status.values)))

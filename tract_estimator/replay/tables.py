@@ -61,12 +61,46 @@ class Table:
         self.rows.append((log_time_ns, stamp_ns, *(_plain(value) for value in values)))
 
 
+DIAGNOSTICS_COLUMNS = ('log_time_ns', 'stamp_ns', 'time_s', 'name', 'hardware_id', 'level',
+                       'level_name', 'message', 'values')
+"""Columns of ``diagnostics.csv``: one row per status of each ``/diagnostics`` message."""
+DIAGNOSTIC_LEVELS = {0: 'OK', 1: 'WARN', 2: 'ERROR', 3: 'STALE'}
+"""``diagnostic_msgs/DiagnosticStatus`` levels by value."""
+
+
+@dataclass(frozen=True, slots=True)
+class DiagnosticRow:
+    """One status of a ``/diagnostics`` message a live replay recorded.
+
+    Attributes:
+        log_time_ns: When it was recorded (the sim time at receipt) [ns].
+        stamp_ns: The message's header stamp [ns].
+        name: The status's name.
+        hardware_id: Its hardware id.
+        level: 0 OK, 1 WARN, 2 ERROR, 3 STALE.
+        message: Its message.
+        values: Its key-value pairs, in order.
+    """
+
+    log_time_ns: int
+    stamp_ns: int
+    name: str
+    hardware_id: str
+    level: int
+    message: str
+    values: tuple[tuple[str, str], ...]
+
+
 class ReplayLog:
-    """Collects the inputs, outputs and truth of one replay, one :class:`Table` per topic."""
+    """Collects the inputs, outputs and truth of one replay, one :class:`Table` per topic.
+
+    A live replay also adds the node's ``/diagnostics``, one :class:`DiagnosticRow` per status.
+    """
 
     def __init__(self) -> None:
         """Start with empty tables."""
         self.tables = {name: Table(columns) for name, columns in TABLE_COLUMNS.items()}
+        self.diagnostics: list[DiagnosticRow] = []
         self.first_stamp_ns: int | None = None
 
     def add_input(self, message: InputMessage) -> None:
@@ -90,6 +124,10 @@ class ReplayLog:
         """Record a truth message's flat field values (``truth/wheel_loads``, ...)."""
         self.tables[relative].append(log_time_ns, stamp_ns, values)
 
+    def add_diagnostic(self, row: DiagnosticRow) -> None:
+        """Record one status of a ``/diagnostics`` message."""
+        self.diagnostics.append(row)
+
     def time_s(self, stamp_ns: float) -> float:
         """Seconds since the first input stamp."""
         return (stamp_ns - (self.first_stamp_ns or 0)) * 1e-9
@@ -99,7 +137,9 @@ class ReplayLog:
         """One CSV per non-empty table in ``directory`` (created); return the files written.
 
         Files are named after the topic (``truth/wheel_loads`` -> ``truth_wheel_loads.csv``);
-        the header row names each column with its unit. Each appears only when complete
+        the header row names each column with its unit. Recorded diagnostics go into
+        ``diagnostics.csv`` (:data:`DIAGNOSTICS_COLUMNS`; ``values`` as ``key=value`` pairs
+        joined by ``; ``). Each appears only when complete
         (:func:`~tract_estimator.bag.output.atomic_output`); with ``output_set``, when that set
         is committed.
         """
@@ -118,5 +158,18 @@ class ReplayLog:
                     writer.writerow((row[0], row[1], f'{self.time_s(row[1]):.6f}',
                                      *(repr(value) if isinstance(value, float) else value
                                        for value in row[2:])))
+            written.append(path)
+        if self.diagnostics:
+            path = target / 'diagnostics.csv'
+            with (atomic_output(path, output_set=output_set) as temp,
+                  temp.open('w', newline='', encoding='utf-8') as stream):
+                writer = csv.writer(stream)
+                writer.writerow(DIAGNOSTICS_COLUMNS)
+                for item in self.diagnostics:
+                    writer.writerow((
+                        item.log_time_ns, item.stamp_ns, f'{self.time_s(item.stamp_ns):.6f}',
+                        item.name, item.hardware_id, item.level,
+                        DIAGNOSTIC_LEVELS.get(item.level, str(item.level)), item.message,
+                        '; '.join(f'{key}={value}' for key, value in item.values)))
             written.append(path)
         return written
