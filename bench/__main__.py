@@ -7,16 +7,17 @@ figures are then meaningless, only the table's shape is.
 from __future__ import annotations
 
 import argparse
+import os
 import platform
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from bench import core_cost, node_latency, replay_throughput, synthetic
+from bench import core_cost, fleet_scale, node_latency, replay_throughput, synthetic
 from bench.table import Row, format_table
 
-SECTIONS = ('core', 'replay', 'memory', 'node')
+SECTIONS = ('core', 'replay', 'memory', 'fleet', 'node')
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / 'config' / 'gillespie_rwd.yaml'
 SIM_BAG = ROOT / 'bags' / 'shifts_all_gears.mcap'
@@ -58,6 +59,21 @@ def run(sections: Sequence[str], *, quick: bool, build_dir: Path) -> list[Row]:
         _log(f'memory: long replay {long.messages} messages in {long.wall_s:.1f} s')
         rows += replay_throughput.memory_rows(long, short, long_label=f'{long_s:g} s bag',
                                               short_label=f'{short_s:g} s bag')
+    if 'fleet' in sections:
+        count, seconds = (4, 2.0) if quick else (40, 30.0)
+        _log(f'fleet: {count} bags of {seconds:g} s on 1 and on 2 worker processes (load '
+             f'average {os.getloadavg()[0]:.1f}) ...')
+        bags = fleet_scale.fleet_bags(build_dir, count=count, duration_s=seconds)
+        one = fleet_scale.measure_throughput(bags, PARAMS, workers=1)
+        two = fleet_scale.measure_throughput(bags, PARAMS, workers=2)
+        rows += fleet_scale.throughput_rows(one, two)
+        small_count, large_count = (3, 6) if quick else (10, 200)
+        _log(f'fleet: peak RSS for {small_count} and {large_count} bags, each run in a fresh '
+             'process ...')
+        many = fleet_scale.fleet_bags(build_dir, count=large_count, duration_s=2.0)
+        small = fleet_scale.memory_in_child(many[:small_count], PARAMS)
+        large = fleet_scale.memory_in_child(many, PARAMS)
+        rows += fleet_scale.memory_rows(large, small)
     if 'node' in sections:
         _log('node: relay, then node, at 100 Hz and 1 kHz ...')
         window_s = 0.5 if quick else 5.0
@@ -70,7 +86,6 @@ def run(sections: Sequence[str], *, quick: bool, build_dir: Path) -> list[Row]:
 
 def machine_line() -> str:
     """CPU model, cores, Python and rclpy versions and the RMW, for the record."""
-    import os
     from importlib.metadata import PackageNotFoundError, version
 
     model = 'unknown CPU'
