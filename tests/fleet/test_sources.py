@@ -138,3 +138,13 @@ def test_parts_merge_latest_row_wins(tmp_path: Path) -> None:
     assert events.num_rows == 0
     assert not (tmp_path / 'parts').exists()
     assert replayed_keys(tmp_path) == {('a', 'p'), ('b', 'p')}
+
+
+def test_docs_list_every_column() -> None:
+    """docs/fleet.md names every column of both tables, with its unit column."""
+    from tract_estimator.fleet.tables import BAG_COLUMNS, EVENT_COLUMNS
+
+    text = (Path(__file__).resolve().parents[2] / 'docs' / 'fleet.md').read_text(
+        encoding='utf-8')
+    for column in (*BAG_COLUMNS, *EVENT_COLUMNS):
+        assert f'`{column.name}`' in text, column.name
