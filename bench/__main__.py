@@ -60,12 +60,11 @@ def run(sections: Sequence[str], *, quick: bool, build_dir: Path) -> list[Row]:
         rows += replay_throughput.memory_rows(long, short, long_label=f'{long_s:g} s bag',
                                               short_label=f'{short_s:g} s bag')
     if 'fleet' in sections:
-        count, seconds = (4, 2.0) if quick else (40, 30.0)
+        count, seconds = (4, 2.0) if quick else (24, 30.0)
         _log(f'fleet: {count} bags of {seconds:g} s on 1 and on 2 worker processes (load '
              f'average {os.getloadavg()[0]:.1f}) ...')
         bags = fleet_scale.fleet_bags(build_dir, count=count, duration_s=seconds)
-        one = fleet_scale.measure_throughput(bags, PARAMS, workers=1)
-        two = fleet_scale.measure_throughput(bags, PARAMS, workers=2)
+        one, two = fleet_scale.measure_scaling(bags, PARAMS, repeat=1 if quick else 2)
         rows += fleet_scale.throughput_rows(one, two)
         small_count, large_count = (3, 6) if quick else (10, 200)
         _log(f'fleet: peak RSS for {small_count} and {large_count} bags, each run in a fresh '

@@ -2,9 +2,9 @@
 
 Throughput: bags per second of :func:`tract_estimator.fleet.run_fleet` on an embedded cluster
 of one worker process and of two, on the same synthetic bags, timed from the first submission
-to the written tables (the cluster is started and warmed up first: its start-up, about 2 s,
-is paid once per run whatever the fleet's size). Scaling: the two-worker rate over the
-one-worker rate.
+to the written tables (the clusters are started and warmed up first: start-up, about 2 s, is
+paid once per run whatever the fleet's size), best of two alternating runs each. Scaling: the
+two-worker rate over the one-worker rate.
 
 Memory: peak resident set (``VmHWM``) of the client and of its worker, in a fresh process
 (:mod:`bench.fleet_child`) running the fleet over 10 and over 200 copies of a small bag.
@@ -20,9 +20,14 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bench import synthetic
 from bench.table import Row, checked
+
+if TYPE_CHECKING:
+    from tract_estimator.fleet.run import FleetCluster
+    from tract_estimator.fleet.sources import BagJob
 
 SCALING_TARGET = 1.7
 """Target: two workers replay at least this many times the bags per second of one."""
@@ -69,24 +74,14 @@ class FleetThroughput:
         return self.bags / self.wall_s
 
 
-def measure_throughput(bags: list[Path], params: Path, *, workers: int) -> FleetThroughput:
-    """Run the fleet over ``bags`` on an embedded cluster of ``workers`` processes."""
-    from tract_estimator.fleet import FleetSettings, jobs_from_arguments, run_fleet
-    from tract_estimator.fleet.run import FleetCluster
+def _timed_run(cluster: FleetCluster, jobs: list[BagJob], out_dir: Path,
+               workers: int) -> FleetThroughput:
+    from tract_estimator.fleet import FleetSettings, run_fleet
 
-    jobs = jobs_from_arguments([str(bag) for bag in bags], str(params))
-    with tempfile.TemporaryDirectory(prefix='bench-fleet-') as folder:
-        cluster = FleetCluster(FleetSettings(out_dir=Path(folder), workers=workers))
-        try:
-            # Warm-up: every worker imports the replay and runs a bag once.
-            run_fleet(jobs[:workers], FleetSettings(out_dir=Path(folder) / 'warm'),
-                      client=cluster.client)
-            start = time.perf_counter()
-            result = run_fleet(jobs, FleetSettings(out_dir=Path(folder) / 'run'),
-                               client=cluster.client)
-            wall_s = time.perf_counter() - start
-        finally:
-            cluster.close()
+    shutil.rmtree(out_dir, ignore_errors=True)
+    start = time.perf_counter()
+    result = run_fleet(jobs, FleetSettings(out_dir=out_dir), client=cluster.client)
+    wall_s = time.perf_counter() - start
     errors = [error for error in result.bags.column('error').to_pylist() if error]
     if errors:
         raise RuntimeError(f'fleet benchmark: {len(errors)} bags failed: {errors[0]}')
@@ -94,6 +89,37 @@ def measure_throughput(bags: list[Path], params: Path, *, workers: int) -> Fleet
     return FleetThroughput(workers=workers, bags=result.bags.num_rows,
                            recorded_s=result.recorded_s, wall_s=wall_s,
                            task_s=sum(task_s) / len(task_s))
+
+
+def measure_scaling(bags: list[Path], params: Path, *,
+                    repeat: int = 2) -> tuple[FleetThroughput, FleetThroughput]:
+    """The fleet over ``bags`` on one worker process and on two; the best of ``repeat`` each.
+
+    Both clusters are started (and warmed up: every worker imports the replay and runs a bag)
+    before anything is timed, and the runs alternate, one worker then two, so that a change
+    of the machine's load during the benchmark weighs on both alike.
+    """
+    from tract_estimator.fleet import FleetSettings, jobs_from_arguments, run_fleet
+    from tract_estimator.fleet.run import FleetCluster
+
+    jobs = jobs_from_arguments([str(bag) for bag in bags], str(params))
+    with tempfile.TemporaryDirectory(prefix='bench-fleet-') as folder:
+        clusters = {workers: FleetCluster(FleetSettings(out_dir=Path(folder), workers=workers))
+                    for workers in (1, 2)}
+        try:
+            for workers, cluster in clusters.items():
+                run_fleet(jobs[:workers], FleetSettings(out_dir=Path(folder) / 'warm'),
+                          client=cluster.client)
+            best: dict[int, FleetThroughput] = {}
+            for _ in range(repeat):
+                for workers, cluster in clusters.items():
+                    run = _timed_run(cluster, jobs, Path(folder) / 'run', workers)
+                    if workers not in best or run.wall_s < best[workers].wall_s:
+                        best[workers] = run
+        finally:
+            for cluster in clusters.values():
+                cluster.close()
+    return best[1], best[2]
 
 
 def throughput_rows(one: FleetThroughput, two: FleetThroughput) -> list[Row]:
