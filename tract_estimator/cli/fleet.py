@@ -88,7 +88,7 @@ def run(arguments: argparse.Namespace) -> int:
     cluster cannot be reached.
     """
     from tract_estimator.fleet.overview import write_overview
-    from tract_estimator.fleet.report import format_text
+    from tract_estimator.fleet.report import bags_text, format_text
     from tract_estimator.fleet.run import FleetSettings, run_fleet
     from tract_estimator.fleet.sources import jobs_from_arguments, jobs_from_manifest
     from tract_estimator.fleet.tables import RESERVED_NAMES
@@ -145,7 +145,7 @@ def run(arguments: argparse.Namespace) -> int:
     print(format_text(result, settings, overview=overview))
     if result.interrupted:
         print(f'tract fleet: interrupted; the tables in {arguments.out} hold the '
-              f'{result.finished} bags that finished (--resume goes on)', file=sys.stderr)
+              f'{bags_text(result.finished)} that finished (--resume goes on)', file=sys.stderr)
         return ExitCode.INTERRUPTED
     errors = sum(1 for error in result.bags.column('error').to_pylist() if error)
     return ExitCode.BAD_INPUT if errors else ExitCode.OK

@@ -19,6 +19,11 @@ LISTED_ERRORS = 5
 """Error rows named in the text; the table has them all."""
 
 
+def bags_text(count: int) -> str:
+    """``1 bag``, ``2 bags``."""
+    return f'{count} bag' if count == 1 else f'{count} bags'
+
+
 def replay_command(row: dict[str, Any], settings: FleetSettings) -> str:
     """The ``tract replay`` command that reproduces one bag's row, with a plot of it."""
     stem = Path(str(row['bag']).split('://', 1)[-1].rstrip('/')).name.removesuffix('.mcap')
@@ -61,8 +66,8 @@ def format_text(result: FleetResult, settings: FleetSettings, *,
     replayed = len(bags) - len(errors)
     rate = (f' ({result.recorded_s / result.elapsed_s:,.0f}x real time)'
             if result.elapsed_s > 0 and result.recorded_s > 0 else '')
-    lines = [f'fleet      {len(bags)} bags in the tables: {replayed} replayed, {len(errors)} '
-             f'not; this run {result.finished} of {result.jobs - result.skipped} '
+    lines = [f'fleet      {bags_text(len(bags))} in the tables: {replayed} replayed, '
+             f'{len(errors)} not; this run {result.finished} of {result.jobs - result.skipped} '
              f'({result.skipped} already done) in {result.elapsed_s:.1f} s on '
              f'{result.cluster}' + (' (interrupted)' if result.interrupted else ''),
              f'recorded   {sum(row["duration_s"] or 0.0 for row in bags):.1f} s of bags; '
@@ -71,19 +76,19 @@ def format_text(result: FleetResult, settings: FleetSettings, *,
     if lowest is not None:
         over = [row for row in bags if (row['over_limit_s'] or 0.0) > 0.0]
         lines.append(f'margin     lowest {lowest["min_margin"]:.3f} in {lowest["bag"]} at '
-                     f'{lowest["min_margin_time_s"]:.2f} s; {len(over)} bags over the limit, '
-                     f'{sum(row["over_limit_s"] for row in over):.2f} s in all')
+                     f'{lowest["min_margin_time_s"]:.2f} s; {bags_text(len(over))} over the '
+                     f'limit, {sum(row["over_limit_s"] for row in over):.2f} s in all')
     slip = _lowest(bags, 'peak_slip', highest=True)
     if slip is not None:
         spinning = [row for row in bags if (row['slip_above_threshold_s'] or 0.0) > 0.0]
         lines.append(f'slip       highest {slip["peak_slip"]:.3f} in {slip["bag"]}; '
-                     f'{len(spinning)} bags above {settings.summary.slip_threshold:g} for '
+                     f'{bags_text(len(spinning))} above {settings.summary.slip_threshold:g} for '
                      f'{sum(row["slip_above_threshold_s"] for row in spinning):.2f} s in all')
     identified = _lowest(bags, 'friction_identified_min')
     count = sum(row['friction_identification_count'] or 0 for row in bags)
     if identified is not None:
         with_any = sum(1 for row in bags if row['friction_identification_count'])
-        lines.append(f'friction   {count} identifications in {with_any} bags; lowest '
+        lines.append(f'friction   {count} identifications in {bags_text(with_any)}; lowest '
                      f'{identified["friction_identified_min"]:.3f} in {identified["bag"]}')
     kinds = result.events.column('kind').to_pylist()
     lines.append('events     ' + ', '.join(f'{kinds.count(kind.value)} '
