@@ -216,7 +216,7 @@ class _children_ignore_sigint:  # noqa: N801 - used as a context manager, like a
             signal.signal(signal.SIGINT, self._previous)
 
 
-def _failed(job: BagJob, future: Future) -> BagOutcome:
+def _failed(job: BagJob, future: Future[Any]) -> BagOutcome:
     """The outcome of a task that raised (a bug, or a bag that killed every worker)."""
     error = future.exception()
     return BagOutcome(job=job, summary=None, replay_s=0.0,
