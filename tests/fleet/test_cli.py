@@ -133,8 +133,11 @@ def test_ctrl_c_leaves_readable_tables_and_resume_completes(cluster: FleetCluste
             process.kill()
     assert process.returncode == 130, stderr
     assert 'interrupted' in stderr and 'Traceback' not in stderr
-    assert not [worker for worker in workers if worker.is_running()
-                and worker.status() != psutil.STATUS_ZOMBIE]
+    # The worker processes and multiprocessing's resource tracker end with the client (the
+    # tracker when its pipe closes, a moment after).
+    _, alive = psutil.wait_procs(workers, timeout=10)
+    assert not [(worker.pid, worker.cmdline()) for worker in alive
+                if worker.status() != psutil.STATUS_ZOMBIE]
     table = pq.read_table(out / 'bags.parquet')
     assert 0 < table.num_rows < 12
     assert not any(table.column('error').to_pylist())
