@@ -14,6 +14,7 @@ from enum import IntEnum
 from tract_estimator.bag.errors import BagError
 from tract_estimator.can.errors import CanInputError
 from tract_estimator.core.errors import ParameterError
+from tract_estimator.fleet.errors import FleetClusterError, FleetError
 from tract_estimator.messages.errors import MessageDefinitionError
 from tract_estimator.player.errors import LiveRunError, NodeRefusedError
 from tract_estimator.prototype.errors import (
@@ -48,9 +49,11 @@ EXIT_CODES: dict[type[BaseException], ExitCode] = {
     ControllerLoadError: ExitCode.BAD_INPUT,
     ControllerSettingsError: ExitCode.BAD_INPUT,
     NodeRefusedError: ExitCode.BAD_INPUT,  # the node exited at start-up refusing its parameters
+    FleetError: ExitCode.BAD_INPUT,  # tract fleet: the manifest, a URL, an option, --out
     # A run that could not finish.
     LiveRunError: ExitCode.FAILED,  # tract replay --live and tract prototype --live alike
     PrototypeError: ExitCode.FAILED,
+    FleetClusterError: ExitCode.FAILED,  # tract fleet: the cluster does not start or answer
     # Interrupted.
     KeyboardInterrupt: ExitCode.INTERRUPTED,
 }

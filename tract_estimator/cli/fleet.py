@@ -9,12 +9,10 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
-from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
-from tract_estimator.fleet.errors import FleetError
 from tract_estimator.fleet.storage import is_url, local_copy
 from tract_estimator.fleet.task import one_line
 from tract_estimator.replay.summary import DEFAULT_SLIP_THRESHOLD, SummarySettings
@@ -78,6 +76,8 @@ def _refused(arguments: argparse.Namespace) -> str:
         value = getattr(arguments, name)
         if value is not None and is_url(str(value)):
             return f'--{name.replace("_", "-")} {value}: must be a local folder'
+        if value is not None and value.exists() and not value.is_dir():
+            return f'--{name.replace("_", "-")} {value}: is a file, not a folder'
     return ''
 
 
@@ -111,9 +111,9 @@ def run(arguments: argparse.Namespace) -> int:
             jobs = jobs_from_arguments(arguments.bags, arguments.params)
         else:
             jobs = jobs_from_manifest(arguments.manifest, reserved=RESERVED_NAMES)
-    except (ParameterFileError, FleetError) as err:
+    except HANDLED_ERRORS as err:
         print(f'tract fleet: {one_line(str(err))}', file=sys.stderr)
-        return ExitCode.BAD_INPUT
+        return exit_code(err)
     except OSError as err:
         print(f'tract fleet: {arguments.params}: {err.strerror or err}', file=sys.stderr)
         return ExitCode.BAD_INPUT
@@ -133,10 +133,10 @@ def run(arguments: argparse.Namespace) -> int:
     try:
         result = run_fleet(jobs, settings, progress=progress,
                            should_stop=lambda: stop_requested)
-    except FleetError as err:
+    except HANDLED_ERRORS as err:
         progress.close()
-        print(f'tract fleet: {err}', file=sys.stderr)
-        return ExitCode.FAILED
+        print(f'tract fleet: {one_line(str(err))}', file=sys.stderr)
+        return exit_code(err)
     finally:
         signal.signal(signal.SIGINT, previous)
         signal.signal(signal.SIGTERM, previous_term)

@@ -9,3 +9,7 @@ class FleetError(ValueError):
     Problems of single bags are not raised: they become the ``error`` cell of the bag's row.
     The message is one line naming the file or option and what is wrong with it.
     """
+
+
+class FleetClusterError(RuntimeError):
+    """The Dask cluster cannot be started, or the ``--scheduler`` cannot be reached."""

@@ -25,6 +25,7 @@ tables still come out complete. A bag that kills every worker it runs on becomes
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import signal
@@ -38,7 +39,7 @@ from typing import TYPE_CHECKING, Any
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
-from tract_estimator.fleet.errors import FleetError
+from tract_estimator.fleet.errors import FleetClusterError, FleetError
 from tract_estimator.fleet.sources import BagJob, output_names
 from tract_estimator.fleet.storage import is_url, local_copy
 from tract_estimator.fleet.tables import PartWriter, bag_schema, clear_parts, merge, replayed_keys
@@ -162,7 +163,8 @@ class FleetCluster:
             (one per core when None) of one thread each, everything on 127.0.0.1.
 
     Raises:
-        FleetError: The scheduler cannot be reached within 10 s.
+        FleetClusterError: The scheduler cannot be reached within 10 s, or the embedded
+            cluster does not start.
     """
 
     def __init__(self, settings: FleetSettings) -> None:
@@ -173,17 +175,21 @@ class FleetCluster:
         if settings.scheduler is not None:
             try:
                 self.client = Client(settings.scheduler, timeout='10s')
-            except (OSError, TimeoutError) as err:
-                raise FleetError(f'--scheduler {settings.scheduler}: cannot connect: '
-                                 f'{err}') from err
+            except (OSError, TimeoutError, ValueError) as err:
+                raise FleetClusterError(f'--scheduler {settings.scheduler}: cannot connect: '
+                                        f'{err}') from err
             self.description = f'the Dask scheduler at {settings.scheduler}'
             return
         workers = settings.workers or default_workers()
-        with _children_ignore_sigint():
-            self.cluster = LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-                scheduler_port=0, dashboard_address=f'{LOOPBACK}:0', worker_dashboard_address=None,
-                silence_logs=logging.ERROR)
+        try:
+            with _sigint_ignored_by_children():
+                self.cluster = LocalCluster(
+                    n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
+                    scheduler_port=0, dashboard_address=f'{LOOPBACK}:0',
+                    worker_dashboard_address=None, silence_logs=logging.ERROR)
+        except (OSError, RuntimeError, TimeoutError) as err:
+            raise FleetClusterError(f'cannot start the embedded Dask cluster of {workers} '
+                                    f'workers: {err}') from err
         self.client = Client(self.cluster)
         self.description = f'an embedded LocalCluster, {workers} worker processes on {LOOPBACK}'
 
@@ -199,21 +205,22 @@ class FleetCluster:
             self.cluster.close()
 
 
-class _children_ignore_sigint:  # noqa: N801 - used as a context manager, like a function
+@contextlib.contextmanager
+def _sigint_ignored_by_children() -> Iterator[None]:
     """SIGINT ignored while worker processes start: they inherit it and leave Ctrl-C to us.
 
     A Ctrl-C at the terminal reaches the whole process group; the client then stops the
     workers itself, after writing the tables, instead of each worker dying with a traceback.
+    Only the main thread may change signal handlers; elsewhere nothing changes.
     """
-
-    def __enter__(self) -> None:
-        self._previous: Any = None
-        if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-    def __exit__(self, *_: object) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _failed(job: BagJob, future: Future[Any]) -> BagOutcome:
@@ -243,7 +250,8 @@ def run_fleet(jobs: Sequence[BagJob], settings: FleetSettings, *,
         The tables and what the run did.
 
     Raises:
-        FleetError: The scheduler cannot be reached, or ``out_dir`` cannot be written.
+        FleetError: ``out_dir`` cannot be created.
+        FleetClusterError: The cluster cannot be started or reached.
     """
     started = time.monotonic()
     stop = should_stop or (lambda: False)
