@@ -12,10 +12,10 @@ import base64
 import html
 import io
 import math
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from tract_estimator.bag.output import atomic_output
 from tract_estimator.fleet.report import replay_command, rows, worst_bags
 from tract_estimator.replay.summary import EventKind
 
@@ -142,10 +142,7 @@ def render(result: FleetResult, settings: FleetSettings) -> str:
 def write_overview(result: FleetResult, settings: FleetSettings) -> Path:
     """Write ``overview.html`` into the run's folder (renamed into place when complete)."""
     path = settings.out_dir / OVERVIEW_NAME
-    staging = path.with_name(f'.{path.name}.{os.getpid()}.partial')
-    try:
-        staging.write_text(render(result, settings), encoding='utf-8')
-        os.replace(staging, path)
-    finally:
-        staging.unlink(missing_ok=True)
+    page = render(result, settings)
+    with atomic_output(path) as temp:
+        temp.write_text(page, encoding='utf-8')
     return path

@@ -6,9 +6,10 @@ test checks that it lists each. Rows are made from a task's outcome by :func:`ba
 :func:`event_rows`.
 
 A run writes its rows incrementally (:class:`PartWriter`): every few seconds the rows that came
-in are written as a pair of Parquet part files in ``DIR/parts/`` (events first, then bags; each
-written under a temporary name and renamed), so an interrupted or killed run loses at most the
-last few seconds, and ``--resume`` finds what is done. At the end, or after Ctrl-C,
+in are written as a pair of Parquet part files in ``DIR/parts/``, events first, then bags, each
+through the bag layer's staged outputs (:func:`~tract_estimator.bag.output.atomic_output`:
+under a temporary name, renamed when complete). So an interrupted or killed run loses at most
+the last few seconds, and ``--resume`` finds what is done. At the end, or after Ctrl-C,
 :func:`merge` joins the previous tables (when resuming) and the parts into ``bags.parquet``,
 ``bags.csv``, ``events.parquet`` and ``events.csv`` (each renamed into place when complete),
 sorted by bag and parameter file, and removes the parts. A bag's latest row wins, and its
@@ -30,6 +31,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from tract_estimator.bag.output import PARTIAL_SUFFIX, atomic_output
 from tract_estimator.messages.outputs import WHEEL_NAMES
 from tract_estimator.replay.summary import EventKind
 
@@ -45,7 +47,6 @@ _ARROW_TYPES: dict[ColumnKind, pa.DataType] = {
 PARTS_FOLDER = 'parts'
 BAGS_STEM = 'bags'
 EVENTS_STEM = 'events'
-PARTIAL_SUFFIX = '.partial'
 
 
 @dataclass(frozen=True, slots=True)
@@ -252,17 +253,9 @@ def event_rows(outcome: BagOutcome) -> list[dict[str, Any]]:
             for index, event in enumerate(outcome.summary.events)]
 
 
-def _stage(path: Path) -> Path:
-    return path.with_name(f'.{path.name}.{os.getpid()}{PARTIAL_SUFFIX}')
-
-
 def _write_parquet(table: pa.Table, path: Path) -> None:
-    staging = _stage(path)
-    try:
-        pq.write_table(table, staging)
-        os.replace(staging, path)
-    finally:
-        staging.unlink(missing_ok=True)
+    with atomic_output(path) as temp:
+        pq.write_table(table, temp)
 
 
 def _csv_cell(value: Any) -> Any:
@@ -275,18 +268,13 @@ def _csv_cell(value: Any) -> Any:
 
 def _write_csv(table: pa.Table, path: Path) -> None:
     """CSV with a header row; floats as Python's shortest round-trip text, nulls empty."""
-    staging = _stage(path)
-    try:
-        with staging.open('w', newline='', encoding='utf-8') as stream:
-            writer = csv.writer(stream)
-            writer.writerow(table.column_names)
-            for batch in table.to_batches(max_chunksize=4096):
-                columns = [column.to_pylist() for column in batch.columns]
-                writer.writerows([_csv_cell(value) for value in row]
-                                 for row in zip(*columns, strict=True))
-        os.replace(staging, path)
-    finally:
-        staging.unlink(missing_ok=True)
+    with atomic_output(path) as temp, temp.open('w', newline='', encoding='utf-8') as stream:
+        writer = csv.writer(stream)
+        writer.writerow(table.column_names)
+        for batch in table.to_batches(max_chunksize=4096):
+            columns = [column.to_pylist() for column in batch.columns]
+            writer.writerows([_csv_cell(value) for value in row]
+                             for row in zip(*columns, strict=True))
 
 
 def _run_id() -> str:

@@ -6,13 +6,14 @@ point with the same summary can take its place. A bag that cannot be read (missi
 corrupt, truncated, foreign: :class:`~tract_estimator.bag.errors.BagError`) or cannot be
 fetched or written (:class:`OSError`) is not an exception of the task but its outcome: the
 one-line error its row shows. Anything else (a bug) fails the task, and the client writes
-that error into the row instead.
+that error into the row instead. A per-bag output (``--out-dir``) is written by the replay
+through the bag layer's staged outputs (:mod:`tract_estimator.bag.output`): it appears only
+when complete, and a bag that fails leaves none.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import os
 import tempfile
 import time
 from dataclasses import dataclass
@@ -29,10 +30,6 @@ if TYPE_CHECKING:
     from tract_estimator.fleet.sources import BagJob
     from tract_estimator.replay.offline import ReplaySettings
     from tract_estimator.replay.summary import ReplaySummary
-
-PARTIAL_SUFFIX = '.partial'
-"""Ending of a per-bag output while it is written, before it is renamed into place."""
-
 
 @dataclass(frozen=True, slots=True)
 class BagTask:
@@ -84,28 +81,16 @@ def run_replay(bag: Path, params: TractionParams, out: Path,
     return replay_offline(bag, params, out, settings=settings)
 
 
-def _staged_replay(bag: Path, task: BagTask) -> ReplaySummary:
-    """Replay into the per-bag output under a temporary name, renamed when complete."""
+def _kept_replay(bag: Path, task: BagTask) -> ReplaySummary:
+    """Replay into the per-bag output; the replay's writer renames it into place when complete."""
     assert task.out_path is not None
-    final = Path(task.out_path)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    staging = final.with_name(f'.{final.name}.{os.getpid()}{PARTIAL_SUFFIX}')
-    try:
-        summary = run_replay(bag, task.params, staging, task.settings)
-        os.replace(staging, final)
-    finally:
-        staging.unlink(missing_ok=True)
-    return dataclasses.replace(summary, output=str(final))
+    return run_replay(bag, task.params, Path(task.out_path), task.settings)
 
 
 def _scratch_replay(bag: Path, task: BagTask) -> ReplaySummary:
-    """Replay into a temporary file of the worker, removed after: only the summary counts."""
-    descriptor, name = tempfile.mkstemp(prefix='tract-fleet-', suffix='.mcap')
-    os.close(descriptor)
-    try:
-        summary = run_replay(bag, task.params, Path(name), task.settings)
-    finally:
-        os.unlink(name)
+    """Replay into a temporary folder of the worker, removed after: only the summary counts."""
+    with tempfile.TemporaryDirectory(prefix='tract-fleet-') as folder:
+        summary = run_replay(bag, task.params, Path(folder) / 'replay.mcap', task.settings)
     return dataclasses.replace(summary, output='')
 
 
@@ -117,7 +102,7 @@ def replay_bag(task: BagTask) -> BagOutcome:
         return BagOutcome(job=job, summary=None, error=job.error, replay_s=0.0)
     try:
         with local_copy(task.read_path) as bag:
-            summary = (_staged_replay(bag, task) if task.out_path is not None
+            summary = (_kept_replay(bag, task) if task.out_path is not None
                        else _scratch_replay(bag, task))
     except (BagError, FleetError) as err:
         return BagOutcome(job=job, summary=None, error=one_line(str(err)),
