@@ -16,14 +16,18 @@ import math
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from enum import StrEnum
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from tract_estimator.can.errors import CanMapError
-from tract_estimator.core.units import METRE_PER_SECOND_PER_MPH
+from tract_estimator.core.units import (
+    LINEAR_SPEED_UNITS,
+    SpeedUnit,
+    TorqueUnit,
+    radps_per_speed_unit,
+)
 
 if TYPE_CHECKING:
     from cantools.database.can import Database
@@ -45,34 +49,6 @@ MAX_TIRE_RADIUS_M = 5.0
 _MAX_LISTED_FRAMES = 30
 """Above this many frames, an unknown frame name lists close matches only."""
 
-
-class TorqueUnit(StrEnum):
-    """Units of an engine-torque signal."""
-
-    NEWTON_METRE = 'N*m'
-    PERCENT = '%'
-    """Percent of ``reference_torque_nm``, for cars that publish only that."""
-
-
-class SpeedUnit(StrEnum):
-    """Units of a wheel-speed signal; the linear ones need the tire radius."""
-
-    RADIANS_PER_SECOND = 'rad/s'
-    REVOLUTIONS_PER_MINUTE = 'rpm'
-    KILOMETRES_PER_HOUR = 'km/h'
-    METRES_PER_SECOND = 'm/s'
-    MILES_PER_HOUR = 'mph'
-
-
-LINEAR_SPEED_UNITS = frozenset({SpeedUnit.KILOMETRES_PER_HOUR, SpeedUnit.METRES_PER_SECOND,
-                                SpeedUnit.MILES_PER_HOUR})
-"""Wheel-speed units of the wheel's rim speed, converted with the tire radius."""
-
-_METRES_PER_SECOND_PER_UNIT = {
-    SpeedUnit.KILOMETRES_PER_HOUR: 1.0 / 3.6,
-    SpeedUnit.METRES_PER_SECOND: 1.0,
-    SpeedUnit.MILES_PER_HOUR: METRE_PER_SECOND_PER_MPH,
-}
 
 _TOP_KEYS = ('tire_radius_m', 'frame_id', 'engine_torque', 'gear', 'wheel_speeds')
 _INPUTS = ('engine_torque', 'gear', 'wheel_speeds')
@@ -466,12 +442,7 @@ def _gear_source(reader: _MapReader, section: Mapping[str, Any]) -> GearSource:
 
 def _speed_factor(unit: SpeedUnit, tire_radius: TireRadius | None) -> float:
     """rad/s per unit; the caller has checked that a linear unit has a radius."""
-    if unit is SpeedUnit.RADIANS_PER_SECOND:
-        return 1.0
-    if unit is SpeedUnit.REVOLUTIONS_PER_MINUTE:
-        return 2.0 * math.pi / 60.0
-    assert tire_radius is not None
-    return _METRES_PER_SECOND_PER_UNIT[unit] / tire_radius.radius_m
+    return radps_per_speed_unit(unit, None if tire_radius is None else tire_radius.radius_m)
 
 
 def _wheel_source(reader: _MapReader, speeds: Mapping[str, Any], wheel: str,
