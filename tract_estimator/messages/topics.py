@@ -7,9 +7,13 @@ under ``/car1``).
 
 from __future__ import annotations
 
-ENGINE_TORQUE_TYPE = 'tract_estimator_msgs/msg/EngineTorque'
-GEAR_STATE_TYPE = 'tract_estimator_msgs/msg/GearState'
-WHEEL_SPEEDS_TYPE = 'tract_estimator_msgs/msg/WheelSpeeds'
+from tract_estimator.runtime.adapters import InputType
+
+# The input types are defined with the adapters that read them (and every other type an input
+# may come in); the names are the same strings.
+ENGINE_TORQUE_TYPE: str = InputType.ENGINE_TORQUE.value
+GEAR_STATE_TYPE: str = InputType.GEAR_STATE.value
+WHEEL_SPEEDS_TYPE: str = InputType.WHEEL_SPEEDS.value
 WHEEL_LOADS_TYPE = 'tract_estimator_msgs/msg/WheelLoads'
 TRACTION_STATE_TYPE = 'tract_estimator_msgs/msg/TractionState'
 TORQUE_CAP_TYPE = 'tract_estimator_msgs/msg/TorqueCap'

@@ -99,6 +99,24 @@ class WheelSpeedSample:
 
 
 @dataclass(frozen=True, slots=True)
+class InputRejection:
+    """An input message that gave no usable sample (a joint missing, a gear code not listed).
+
+    The estimator counts it as a rejected sample of ``name`` (:meth:`Estimator.on_rejected`),
+    so the outputs are INVALID until the next accepted one, as for an implausible value.
+
+    Attributes:
+        name: Which input.
+        stamp_ns: The message's stamp [ns], as a sample of it would have.
+        reason: Why, naming the field or parameter and what was expected.
+    """
+
+    name: InputName
+    stamp_ns: int
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
 class EstimatorSettings:
     """How the estimator treats its inputs.
 
@@ -298,6 +316,34 @@ class Estimator:
             stats.accept(sample.stamp_ns)
             self._latest.wheel_speeds = sample
         return self._evaluate(sample.stamp_ns)
+
+    def on_input(self, item: TorqueSample | GearSample | WheelSpeedSample | InputRejection,
+                 ) -> EstimatorOutput | None:
+        """Take a sample or rejection of any input; the output for wheel speeds, else None."""
+        if isinstance(item, WheelSpeedSample):
+            return self.on_wheel_speeds(item)
+        if isinstance(item, TorqueSample):
+            self.on_engine_torque(item)
+        elif isinstance(item, GearSample):
+            self.on_gear(item)
+        else:
+            return self.on_rejected(item)
+        return None
+
+    def on_rejected(self, rejection: InputRejection) -> EstimatorOutput | None:
+        """Count an input message that gave no sample; for wheel speeds, still one output.
+
+        The last accepted value of the input stays in use until its timeout; the output of a
+        rejected wheel-speed message is INVALID (or STALE), like that of an implausible one.
+        """
+        if rejection.name is not InputName.WHEEL_SPEEDS:
+            self.stats[rejection.name].reject(rejection.reason)
+            return None
+        # Its stamp moves the estimator's clock as any wheel-speed sample's does.
+        if why := self.clock.advance(rejection.stamp_ns, self.settings.max_future_s):
+            self._drop_ahead_of(rejection.stamp_ns, why)
+        self.stats[rejection.name].reject(rejection.reason)
+        return self._evaluate(rejection.stamp_ns)
 
     def _drop_ahead_of(self, stamp_ns: int, why: str) -> None:
         """Forget accepted samples stamped more than the tolerance after ``stamp_ns``.
