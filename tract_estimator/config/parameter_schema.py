@@ -23,6 +23,8 @@ class ParameterKind(StrEnum):
     DOUBLE = 'double'
     DOUBLE_ARRAY = 'double_array'
     STRING = 'string'
+    STRING_ARRAY = 'string_array'
+    INTEGER_ARRAY = 'integer_array'
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,7 +45,7 @@ class ParameterSpec:
 
     name: str
     kind: ParameterKind
-    default: bool | float | str | tuple[float, ...]
+    default: bool | float | str | tuple[float, ...] | tuple[str, ...] | tuple[int, ...]
     description: str
     required: bool = True
     choices: tuple[str, ...] = ()
@@ -158,6 +160,18 @@ def value_problem(spec: ParameterSpec, value: object) -> str | None:
     if spec.kind is ParameterKind.BOOL:
         return None if isinstance(value, bool) else (
             f'{spec.name} = {value!r}: must be true or false')
+    if spec.kind is ParameterKind.STRING_ARRAY:
+        if isinstance(value, list | tuple) and value and all(
+                isinstance(item, str) for item in value):
+            return None
+        return (f'{spec.name} = {value!r}: must be a non-empty list of strings (quote each item: '
+                'YAML reads 1:1 unquoted as the number 61)')
+    if spec.kind is ParameterKind.INTEGER_ARRAY:
+        if isinstance(value, list | tuple) and value and all(
+                isinstance(item, int) and not isinstance(item, bool) for item in value):
+            return None
+        return (f'{spec.name} = {value!r}: must be a non-empty list of integers (no decimal '
+                'point)')
     if not isinstance(value, str):
         return f'{spec.name} = {value!r}: must be a string, one of {" | ".join(spec.choices)}'
     if spec.choices and value not in spec.choices:
