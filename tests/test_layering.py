@@ -62,6 +62,7 @@ ROS_FREE = ('core', 'runtime', 'config', 'messages', 'bag', 'can')
 ROS_PACKAGES = frozenset({
     'rclpy', 'rosidl_runtime_py', 'rosidl_parser', 'rosbag2_py', 'tract_estimator_msgs',
     'std_msgs', 'builtin_interfaces', 'rosgraph_msgs', 'diagnostic_msgs', 'rcl_interfaces',
+    'sensor_msgs', 'geometry_msgs',
 })
 """Top-level names of the ROS 2 Python packages (rclpy and generated message packages)."""
 

@@ -25,9 +25,10 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-PACKAGES = ('builtin_interfaces', 'diagnostic_msgs', 'rcl_interfaces', 'rosgraph_msgs',
-            'std_msgs', 'tract_estimator_msgs')
-"""The message packages imported by tract_estimator, its tests, bench and tools."""
+PACKAGES = ('builtin_interfaces', 'diagnostic_msgs', 'geometry_msgs', 'rcl_interfaces',
+            'rosgraph_msgs', 'sensor_msgs', 'std_msgs', 'tract_estimator_msgs')
+"""The message packages imported by tract_estimator, its tests, bench and tools (and
+geometry_msgs, whose types sensor_msgs' messages hold)."""
 
 DEFAULT_OUT = Path(__file__).resolve().parents[1] / 'typings'
 

@@ -9,6 +9,7 @@ their CDR bytes offline.
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Mapping
 from typing import Any
 
@@ -61,6 +62,19 @@ OUTPUT_MESSAGE_TYPES: dict[str, type[OutputMessage]] = {
     FRICTION_ESTIMATE_TYPE: FrictionEstimate,
 }
 """The rclpy class of each output message type."""
+
+
+def message_class(type_name: str) -> type[Any]:
+    """The rclpy class of a message type ``pkg/msg/Type``.
+
+    Raises ValueError when the type's package is not installed or has no such message.
+    """
+    package, _, name = type_name.rpartition('/msg/')
+    try:
+        message_type: type[Any] = getattr(importlib.import_module(f'{package}.msg'), name)
+        return message_type
+    except (ImportError, AttributeError, ValueError) as err:
+        raise ValueError(f'message type {type_name} is not installed ({err})') from err
 
 
 def time_msg(nanoseconds: int) -> Time:

@@ -6,6 +6,12 @@ TorqueCap per ``wheel_speeds`` message, stamped with that message's stamp. The p
 input checks are the estimator's; this module only does ROS plumbing. Topics, types and QoS
 are those of ``docs/interfaces.md``; ``docs/node.md`` describes them with the parameters.
 
+Each input is subscribed on ``inputs.<input>.topic`` with ``inputs.<input>.type``: the
+estimator's own messages by default, converted by :mod:`tract_estimator.ros.conversions`, or a
+standard type (``sensor_msgs/msg/JointState``, ``std_msgs/msg/Float64``, ...) converted by the
+adapters of :mod:`tract_estimator.runtime.adapters`; those without a header are stamped with the
+node clock at receipt (``docs/inputs.md``).
+
 Run it as ``tract_estimator_node``, ``tract node`` or ``python -m tract_estimator.ros.node``,
 each followed by ``--ros-args ...``. It starts only with a complete vehicle: every required
 vehicle and drivetrain parameter set (by ``--params-file`` or ``-p``), or
@@ -28,7 +34,7 @@ import textwrap
 import threading
 import traceback
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -46,6 +52,7 @@ from rclpy.utilities import ok, remove_ros_args, try_shutdown
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
+from tract_estimator.config.inputs import InputsConfig
 from tract_estimator.config.parameter_schema import PHYSICS_PARAMETERS
 from tract_estimator.core.friction import FrictionMode
 from tract_estimator.core.model import VehicleModel
@@ -55,6 +62,7 @@ from tract_estimator.ros import stop_signals
 from tract_estimator.ros.conversions import (
     OUTPUT_MESSAGE_TYPES,
     gear_sample,
+    message_class,
     output_messages,
     torque_sample,
     wheel_speed_sample,
@@ -75,7 +83,7 @@ from tract_estimator.ros.parameters import (
     usage_lines,
 )
 from tract_estimator.ros.qos import DIAGNOSTICS_QOS, INPUT_QOS, OUTPUT_QOS
-from tract_estimator.runtime import Estimator, InputName
+from tract_estimator.runtime import Estimator, EstimatorOutput, InputName
 
 if TYPE_CHECKING:
     from rclpy.context import Context
@@ -95,6 +103,19 @@ NAME_CHECKS = 20
 looking: 10 s in all, at a cost of one graph query each."""
 
 _PARAMETER_NAMES = frozenset(spec.name for spec in NODE_PARAMETERS)
+
+
+def _adapted_types(inputs: InputsConfig, problems: list[str]) -> dict[InputName, type[Any]]:
+    """The rclpy class of each input in a standard type; a problem for one not installed."""
+    found: dict[InputName, type[Any]] = {}
+    for name in InputName:
+        input_type = inputs.type_of(name)
+        if not input_type.native:
+            try:
+                found[name] = message_class(input_type.value)
+            except ValueError as err:
+                problems.append(f'inputs.{name}.type = {input_type.value!r}: {err}')
+    return found
 
 
 class TractEstimatorNode(TypedNode):
@@ -121,6 +142,9 @@ class TractEstimatorNode(TypedNode):
             configuration = _checked_configuration(current_parameters(self))
         except ConfigurationError as err:
             problems.extend(problem for problem in err.problems if problem not in problems)
+        adapted_types: dict[InputName, type[Any]] = {}
+        if configuration is not None:
+            adapted_types = _adapted_types(configuration.inputs, problems)
         if problems or configuration is None:
             name = self.get_fully_qualified_name()
             self.destroy_node()
@@ -142,14 +166,21 @@ class TractEstimatorNode(TypedNode):
         # The standard qos_overrides.<topic>.subscription.{depth,history,reliability}
         # parameters let a deployment deepen the input queues without a code change.
         overrides = QoSOverridingOptions.with_default_policies()
-        self.create_subscription(EngineTorque, 'engine_torque',
-                                 self._guarded('engine_torque', self._on_engine_torque),
-                                 INPUT_QOS, qos_overriding_options=overrides)
-        self.create_subscription(GearState, 'gear', self._guarded('gear', self._on_gear),
-                                 INPUT_QOS, qos_overriding_options=overrides)
-        self.create_subscription(WheelSpeeds, 'wheel_speeds',
-                                 self._guarded('wheel_speeds', self._on_wheel_speeds),
-                                 INPUT_QOS, qos_overriding_options=overrides)
+        native: dict[InputName, tuple[type[Any], Callable[[Any], None]]] = {
+            InputName.ENGINE_TORQUE: (EngineTorque, self._on_engine_torque),
+            InputName.GEAR: (GearState, self._on_gear),
+            InputName.WHEEL_SPEEDS: (WheelSpeeds, self._on_wheel_speeds),
+        }
+        inputs = configuration.inputs
+        for input_name in InputName:
+            topic, input_type = inputs.topic(input_name), inputs.type_of(input_name)
+            if input_type.native:
+                message_type, callback = native[input_name]
+            else:
+                message_type, callback = adapted_types[input_name], self._adapted(input_name)
+            self.create_subscription(message_type, topic,
+                                     self._guarded(input_name.value, callback),
+                                     INPUT_QOS, qos_overriding_options=overrides)
         self._diagnostics_timer = self.create_timer(
             configuration.diagnostics_period_s, self._guarded('diagnostics', self._report))
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -240,8 +271,23 @@ class TractEstimatorNode(TypedNode):
         self._diagnostics.on_input(InputName.WHEEL_SPEEDS, now_ns)
         with self._lock:
             output = self._estimator.on_wheel_speeds(wheel_speed_sample(msg, now_ns))
+        self._publish(output, msg.header.frame_id)
+
+    def _adapted(self, name: InputName) -> Callable[[Any], None]:
+        """The callback of an input in a standard type: adapt, then feed the estimator."""
+        def on_message(msg: Any) -> None:
+            now_ns = self._receipt_ns()
+            self._diagnostics.on_input(name, now_ns)
+            with self._lock:
+                output = self._estimator.on_input(
+                    self._configuration.inputs.adapters.adapt(name, msg, now_ns))
+            if output is not None:  # wheel speeds: JointState has a header
+                self._publish(output, str(msg.header.frame_id))
+        return on_message
+
+    def _publish(self, output: EstimatorOutput, frame_id: str) -> None:
         # In OUTPUTS order: the cap first, it is what a torque controller waits for.
-        for topic, message in output_messages(output.record, msg.header.frame_id):
+        for topic, message in output_messages(output.record, frame_id):
             self._output_pubs[topic.topic].publish(message)
         self._diagnostics.on_output(output)
 
@@ -288,15 +334,18 @@ class TractEstimatorNode(TypedNode):
     def _reconfigure(self, changed: list[str]) -> None:
         """Build the new configuration, then swap it in: the estimator, the diagnostics."""
         configuration = _checked_configuration(current_parameters(self))
+        previous = self._configuration
         with self._lock:
             self._estimator.reconfigure(configuration.params, configuration.settings)
             self._diagnostics.hardware_id = (configuration.hardware_id
                                              or self.get_fully_qualified_name())
-        if configuration.diagnostics_period_s != self._configuration.diagnostics_period_s:
+            # Units, tables, signs and the tire radius of the adapters may change; topics and
+            # types are read-only (the subscriptions stay).
+            self._configuration = configuration
+        if configuration.diagnostics_period_s != previous.diagnostics_period_s:
             self.destroy_timer(self._diagnostics_timer)
             self._diagnostics_timer = self.create_timer(
                 configuration.diagnostics_period_s, self._guarded('diagnostics', self._report))
-        self._configuration = configuration
         self.get_logger().info(f'parameters updated: {", ".join(changed)}')
 
 
@@ -372,6 +421,8 @@ def _usage_epilog() -> str:
         '  in  engine_torque   tract_estimator_msgs/EngineTorque  sensor data (best effort)',
         '  in  gear            tract_estimator_msgs/GearState     sensor data',
         '  in  wheel_speeds    tract_estimator_msgs/WheelSpeeds   sensor data',
+        '      (inputs.<input>.topic and .type choose another topic and a standard type:',
+        '      sensor_msgs/msg/JointState, std_msgs/msg/Float64, Int8, ...; docs/inputs.md)',
         '  out wheel_loads     tract_estimator_msgs/WheelLoads    reliable, keep last 1',
         '  out traction_state  tract_estimator_msgs/TractionState reliable, keep last 1',
         '  out torque_cap      tract_estimator_msgs/TorqueCap     reliable, keep last 1',

@@ -1,9 +1,10 @@
 """The node's ROS parameters: declaration with descriptors, reading, and validation.
 
 The physics parameters come from :data:`tract_estimator.config.parameter_schema.PHYSICS_PARAMETERS`
-(the same table the YAML loader uses) and ``estimator.*`` from
-:data:`tract_estimator.config.estimator_settings.ESTIMATOR_PARAMETERS` (the table ``tract replay``
-reads); the node adds ``diagnostics.*`` and ``use_example_vehicle``. Every number has its range
+(the same table the YAML loader uses), ``estimator.*`` from
+:data:`tract_estimator.config.estimator_settings.ESTIMATOR_PARAMETERS` and ``inputs.*`` from
+:data:`tract_estimator.config.inputs.INPUT_PARAMETERS` (the tables ``tract replay`` reads); the
+node adds ``diagnostics.*`` and ``use_example_vehicle``. Every number has its range
 from :mod:`tract_estimator.core.ranges` in its descriptor, so rclpy itself refuses a value
 outside it, with its reason; the problems found at start-up have the ``tract`` commands' words.
 """
@@ -19,6 +20,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.parameter import Parameter
 
 from tract_estimator.config.estimator_settings import ESTIMATOR_PARAMETERS, settings_from_flat
+from tract_estimator.config.inputs import INPUT_PARAMETERS, InputsConfig, inputs_from_flat
 from tract_estimator.config.parameter_schema import (
     PHYSICS_GROUPS,
     PHYSICS_PARAMETERS,
@@ -53,15 +55,15 @@ USE_EXAMPLE_VEHICLE = ParameterSpec(
     required=False, read_only=True)
 
 NODE_PARAMETERS: tuple[ParameterSpec, ...] = (
-    *PHYSICS_PARAMETERS, *ESTIMATOR_PARAMETERS, DIAGNOSTICS_PERIOD, DIAGNOSTICS_HARDWARE_ID,
-    USE_EXAMPLE_VEHICLE)
+    *PHYSICS_PARAMETERS, *ESTIMATOR_PARAMETERS, *INPUT_PARAMETERS, DIAGNOSTICS_PERIOD,
+    DIAGNOSTICS_HARDWARE_ID, USE_EXAMPLE_VEHICLE)
 """Every parameter the node declares, in the order ``--help`` lists them."""
 
 EXAMPLE_VEHICLE_HINT = (f'start with -p {USE_EXAMPLE_VEHICLE.name}:=true to run the built-in '
                         'example car for the missing keys')
 """What the node adds to its start-up error when vehicle or drivetrain keys are missing."""
 
-NODE_GROUPS = (*PHYSICS_GROUPS, 'estimator', 'diagnostics')
+NODE_GROUPS = (*PHYSICS_GROUPS, 'estimator', 'inputs', 'diagnostics')
 """Top-level groups whose every key must be a declared parameter."""
 
 _TYPES = {
@@ -69,6 +71,8 @@ _TYPES = {
     ParameterKind.DOUBLE: ParameterType.PARAMETER_DOUBLE,
     ParameterKind.DOUBLE_ARRAY: ParameterType.PARAMETER_DOUBLE_ARRAY,
     ParameterKind.STRING: ParameterType.PARAMETER_STRING,
+    ParameterKind.STRING_ARRAY: ParameterType.PARAMETER_STRING_ARRAY,
+    ParameterKind.INTEGER_ARRAY: ParameterType.PARAMETER_INTEGER_ARRAY,
 }
 
 
@@ -79,12 +83,14 @@ class NodeConfiguration:
     Attributes:
         params: Vehicle, drivetrain and road.
         settings: How the estimator treats its inputs.
+        inputs: Each input's topic, type and conversion.
         diagnostics_period_s: Period of the diagnostics report [s].
         hardware_id: hardware_id of the diagnostic status ('' for the node's name).
     """
 
     params: TractionParams
     settings: EstimatorSettings
+    inputs: InputsConfig
     diagnostics_period_s: float
     hardware_id: str
 
@@ -120,14 +126,14 @@ def descriptor(spec: ParameterSpec) -> ParameterDescriptor:
     return result
 
 
-def _default_value(spec: ParameterSpec) -> bool | float | str | list[float]:
+def _default_value(spec: ParameterSpec) -> bool | float | str | list[float | str | int]:
     if isinstance(spec.default, tuple):
-        return [float(item) for item in spec.default]
+        return list(spec.default)
     return spec.default
 
 
 def plain_value(value: object) -> object:
-    """A parameter value as params_from_flat expects it: arrays become lists of floats."""
+    """A parameter value as the config layer expects it: arrays become lists."""
     if isinstance(value, str | bytes):
         return value
     if isinstance(value, Iterable):
@@ -198,15 +204,21 @@ def configuration_from_flat(flat: Mapping[str, object]) -> NodeConfiguration:
         settings = settings_from_flat(flat)
     except ParameterError as err:
         problems.extend(err.problems)
+    inputs: InputsConfig | None = None
+    try:
+        inputs = inputs_from_flat({name: plain_value(value) for name, value in flat.items()})
+    except ParameterError as err:
+        problems.extend(err.problems)
     period = flat.get(DIAGNOSTICS_PERIOD.name, DIAGNOSTICS_PERIOD.default)
     period_problem = value_problem(DIAGNOSTICS_PERIOD, period)
     if period_problem:
         problems.append(period_problem)
     hardware_id = flat.get(DIAGNOSTICS_HARDWARE_ID.name, '')
-    if problems or params is None or settings is None or not isinstance(period, float):
+    if (problems or params is None or settings is None or inputs is None
+            or not isinstance(period, float)):
         raise ConfigurationError(problems)
-    return NodeConfiguration(params=params, settings=settings, diagnostics_period_s=period,
-                             hardware_id=str(hardware_id))
+    return NodeConfiguration(params=params, settings=settings, inputs=inputs,
+                             diagnostics_period_s=period, hardware_id=str(hardware_id))
 
 
 def current_parameters(node: Node) -> dict[str, object]:

@@ -1,0 +1,1 @@
+"""Types of the installed geometry_msgs."""
