@@ -20,10 +20,12 @@ from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.estimator_settings import load_settings
+from tract_estimator.config.inputs import load_inputs
 from tract_estimator.config.params_file import load_params
 from tract_estimator.replay.offline import ReplaySettings, replay_offline
 from tract_estimator.replay.summary import ReplaySummary
 from tract_estimator.replay.tables import ReplayLog
+from tract_estimator.replay.topic_matching import parse_remaps
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -42,7 +44,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                     'time, waiting for its answer; ROS_DOMAIN_ID and '
                     'ROS_AUTOMATIC_DISCOVERY_RANGE are taken from the environment (set '
                     'ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST to keep the traffic on this '
-                    'machine).')
+                    'machine). The inputs are found by the topics and types of the file\'s '
+                    'inputs.* (default: engine_torque, gear and wheel_speeds in the '
+                    'tract_estimator_msgs types; sensor_msgs/JointState and std_msgs scalars are '
+                    'converted as the node converts them) after the --remap rules.')
     parser.add_argument('bag', type=Path, metavar='BAG', help='input .mcap file or bag directory')
     parser.add_argument('--params', type=Path, required=True, metavar='FILE',
                         help='ROS parameter file of the vehicle (the one the node is given)')
@@ -50,6 +55,10 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
                         help='output bag (MCAP, rosbag2 compatible)')
     parser.add_argument('--namespace', metavar='NS',
                         help='namespace of the inputs when the bag holds several (e.g. /car1)')
+    parser.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
+                        help='play the bag\'s topic FROM as TO, as ros2 bag play --remap does '
+                             '(repeatable; relative names are in the root namespace), e.g. '
+                             '/vehicle/engine/torque_actual:=engine_torque')
     parser.add_argument('--csv', type=Path, metavar='DIR',
                         help='also write one CSV per topic into DIR')
     parser.add_argument('--plot', type=Path, metavar='PNG',
@@ -92,9 +101,15 @@ def run(arguments: argparse.Namespace) -> int:
     try:
         params = load_params(arguments.params)
         estimator_settings = load_settings(arguments.params)
+        inputs = load_inputs(arguments.params)
     except ParameterFileError as err:
         print(f'tract replay: {err}', file=sys.stderr)
         return exit_code(err)
+    try:
+        remaps = parse_remaps(arguments.remap)
+    except ValueError as err:
+        print(f'tract replay: {err}', file=sys.stderr)
+        return ExitCode.BAD_INPUT
     if not arguments.live and arguments.diagnostics:
         print('tract replay: --diagnostics needs --live', file=sys.stderr)
         return ExitCode.BAD_INPUT
@@ -127,7 +142,7 @@ def run(arguments: argparse.Namespace) -> int:
                     settings=LiveSettings(namespace=arguments.namespace,
                                           response_timeout_s=arguments.timeout,
                                           record_diagnostics=arguments.diagnostics),
-                    log=log, progress=progress, should_stop=lambda: stop_requested,
+                    remaps=remaps, log=log, progress=progress, should_stop=lambda: stop_requested,
                     output_set=output_set)
                 summary: ReplaySummary = result.summary
                 live_text, live_dict = result.live_text(), result.live_dict()
@@ -136,7 +151,8 @@ def run(arguments: argparse.Namespace) -> int:
                 summary = replay_offline(
                     arguments.bag, params, arguments.out,
                     settings=ReplaySettings(estimator=estimator_settings,
-                                            namespace=arguments.namespace),
+                                            namespace=arguments.namespace, inputs=inputs,
+                                            remaps=remaps),
                     log=log, progress=progress, should_stop=lambda: stop_requested,
                     output_set=output_set)
             progress.close()

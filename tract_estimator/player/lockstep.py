@@ -46,7 +46,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Protocol, Self, TypeVar
+from typing import TYPE_CHECKING, Any, Protocol, Self, TypeVar
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -281,6 +281,28 @@ class Answer:
 
 
 @dataclass(frozen=True, slots=True)
+class InputRoute:
+    """Where and as what the player publishes one input.
+
+    Attributes:
+        topic: The absolute topic the node subscribes to it on.
+        message_type: Its rclpy class (the player publishes CDR bytes of that type).
+        stamped: Whether it has a header; the node stamps one without at receipt with its
+            clock, so its ``/clock`` goes first by the sender's ``settle_s``.
+    """
+
+    topic: str
+    message_type: type[Any]
+    stamped: bool = True
+
+
+def default_routes(namespace: str) -> dict[InputName, InputRoute]:
+    """The estimator's own messages on their relative names under ``namespace``."""
+    return {name: InputRoute(topic_name(namespace, name.value), message_type)
+            for name, message_type in INPUT_MESSAGE_TYPES.items()}
+
+
+@dataclass(frozen=True, slots=True)
 class _Sent:
     """One input of the current step, kept for a resend."""
 
@@ -301,21 +323,27 @@ class StepSender:
     """Publishes a step's inputs, each after ``/clock``, and sends the whole step again.
 
     Every input goes out as ``/clock`` at its sim time, then its CDR bytes; the wheel speeds
-    no sooner than ``settle_s`` after the step's last torque or gear (:class:`InputPacer`).
+    no sooner than ``settle_s`` after the step's last torque or gear (:class:`InputPacer`), and
+    an input without a header (which the node stamps with its clock at receipt) ``settle_s``
+    after its ``/clock``, for the clock to reach the node first (DDS does not order topics).
 
     Args:
         publishers: ``'/clock'`` and one publisher per input, by input name.
         spin: Does the caller's ROS work for at most the given time [s].
         settle_s: The pause before the wheel speeds [s]; 0 for none.
         clock: The time [s]; ``time.monotonic`` unless a test drives it.
+        headerless: The inputs without a header.
     """
 
     def __init__(self, publishers: Mapping[str, RawPublisher], *,
                  spin: Callable[[float], None], settle_s: float = INPUT_SETTLE_S,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 headerless: frozenset[InputName] = frozenset()) -> None:
         """Nothing is sent before the first :meth:`send`."""
         self.publishers = publishers
         self.pacer = InputPacer(spin, settle_s, clock=clock)
+        self.headerless = headerless
+        self._spin, self._settle_s, self._clock = spin, settle_s, clock
         self._step: list[_Sent] = []
 
     def send(self, name: InputName, clock_ns: int, data: bytes) -> None:
@@ -338,6 +366,8 @@ class StepSender:
         if wheel_speeds:
             self.pacer.before_wheel_speeds()
         self.publishers['/clock'].publish(Clock(clock=time_msg(sent.clock_ns)))
+        if sent.name in self.headerless and self._settle_s > 0.0:
+            spin_until(self._clock() + self._settle_s, self._spin, clock=self._clock)
         self.publishers[sent.name.value].publish(sent.data)
         if not wheel_speeds:
             self.pacer.sent_input()
@@ -367,6 +397,8 @@ class LockstepPlayer:
         should_stop: Polled while waiting (start-up, answers); when it returns True the wait
             ends (:meth:`await_answer` returns None).
         node_name: Name of the player node.
+        routes: The topic and type of each input (:func:`default_routes` when None: the
+            estimator's own messages under ``namespace``), those the node's ``inputs.*`` name.
 
     Attributes:
         resent_steps: Steps sent again because no answer came within ``resend_after_s``.
@@ -377,10 +409,12 @@ class LockstepPlayer:
     def __init__(self, params_file: str | os.PathLike[str], namespace: str, *,
                  settings: LiveSettings | None = None, env: Mapping[str, str] | None = None,
                  should_stop: Callable[[], bool] | None = None,
-                 node_name: str = 'tract_player') -> None:
+                 node_name: str = 'tract_player',
+                 routes: Mapping[InputName, InputRoute] | None = None) -> None:
         """Prepare the node's command line; nothing starts before :meth:`start`."""
         self.settings = settings = settings or LiveSettings()
         self.namespace = namespace
+        self.routes = dict(routes) if routes is not None else default_routes(namespace)
         self.params_file = Path(params_file)
         node_namespace = topic_name(namespace, 'x')[:-2] or '/'
         self.process = NodeProcess(
@@ -400,8 +434,10 @@ class LockstepPlayer:
             output.topic: {} for output in OUTPUTS}
         self._answered: dict[int, None] = {}
         self._diagnostics: list[bytes] = []
-        self._sender = StepSender(self._publishers, spin=self.spin,
-                                  settle_s=settings.input_settle_s)
+        self._sender = StepSender(
+            self._publishers, spin=self.spin, settle_s=settings.input_settle_s,
+            headerless=frozenset(name for name, route in self.routes.items()
+                                 if not route.stamped))
         self.resent_steps = 0
         self.node_exit_code: int | None = None
         self.node_output = ''
@@ -431,7 +467,9 @@ class LockstepPlayer:
         """
         settings = self.settings
         self._context = context = Context()
-        rclpy.init(context=context, domain_id=_domain_id(self._env),
+        # No arguments: rcl would read this process's own (a `tract replay --remap FROM:=TO`
+        # as a legacy remap rule of the player).
+        rclpy.init(args=[], context=context, domain_id=_domain_id(self._env),
                    signal_handler_options=SignalHandlerOptions.NO)
         self._node = node = Node(self._node_name, context=context,
                                  start_parameter_services=False, enable_rosout=False)
@@ -439,9 +477,9 @@ class LockstepPlayer:
         self._executor.add_node(node)
         namespace = self.namespace
         self._publishers['/clock'] = node.create_publisher(Clock, '/clock', CLOCK_QOS)
-        for name, message_type in INPUT_MESSAGE_TYPES.items():
+        for name, route in self.routes.items():
             self._publishers[name.value] = node.create_publisher(
-                message_type, topic_name(namespace, name.value), INPUT_QOS)
+                route.message_type, route.topic, INPUT_QOS)
         self._subscriptions = [
             node.create_subscription(OUTPUT_MESSAGE_TYPES[output.type_name],
                                      topic_name(namespace, output.topic),

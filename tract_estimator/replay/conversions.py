@@ -1,13 +1,18 @@
 """Bag messages -> runtime samples: decoded by any decoder, or straight from our CDR layouts.
 
 Decoded messages are read by field name only (``header.stamp.sec``, ``torque_nm``, ...), so any
-decoder's objects work, as long as the type has the fields of ``docs/interfaces.md``.
+decoder's objects work, as long as the type has the fields of ``docs/interfaces.md``, or of the
+standard type the parameter file names for the input (``inputs.<input>.type``), which the
+adapters of :mod:`tract_estimator.runtime.adapters` convert. A message without a header (the
+std_msgs types) is stamped with its log time, as the node stamps it with its receipt time; our
+own messages with our own schema take the straight CDR path (:func:`input_from_cdr`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import MESSAGE_ENCODING, SCHEMA_ENCODING, BagChannel
@@ -15,25 +20,18 @@ from tract_estimator.messages.cdr import Value, decode
 from tract_estimator.messages.definitions import message_definition
 from tract_estimator.messages.errors import MessageDefinitionError
 from tract_estimator.messages.layouts import (
-    LAYOUTS,
     MessageLayout,
-    header_stamp_ns,
     layout_of,
-    message_values,
 )
-from tract_estimator.messages.message_types import StampedMessage
 from tract_estimator.messages.stamps import MAX_STAMP_NS, StampRangeError, stamp_fields
-from tract_estimator.messages.topics import INPUT_TOPICS
 from tract_estimator.runtime import (
     GearSample,
     InputName,
+    InputRejection,
     TorqueSample,
     WheelSpeedSample,
 )
-
-INPUT_LAYOUTS = {InputName(relative): LAYOUTS[type_name]
-                 for relative, type_name in INPUT_TOPICS.items()}
-"""The message layout of each input."""
+from tract_estimator.runtime.adapters import InputAdapters
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,37 +41,41 @@ class InputMessage:
     Attributes:
         name: Which input.
         log_time_ns: When the bag recorded it [ns].
-        frame_id: Its header's frame id.
+        frame_id: Its header's frame id ('' for a type without a header).
         sample: The runtime sample; its stamp is the header stamp, or the log time when the
-            publisher left the stamp at zero.
+            publisher left the stamp at zero or the type has no header. A rejection when the
+            message gives no usable sample (a joint missing, a gear code not in the table).
     """
 
     name: InputName
     log_time_ns: int
     frame_id: str
-    sample: TorqueSample | GearSample | WheelSpeedSample
+    sample: TorqueSample | GearSample | WheelSpeedSample | InputRejection
 
 
-def to_input(name: InputName, message: StampedMessage, log_time_ns: int, *,
-             topic: str) -> InputMessage:
-    """Convert a decoded input message; BagError if it lacks a field of ``docs/interfaces.md``.
+_NATIVE = InputAdapters()
 
-    ``message`` is any decoder's object: a foreign schema may still lack a field, which is
-    checked here rather than trusted.
 
-    Also a BagError when its stamp (or the log time standing in for a zero stamp) is not a
-    valid ROS Time: the outputs carry it.
+def to_input(name: InputName, message: Any, log_time_ns: int, *, topic: str,
+             adapters: InputAdapters = _NATIVE) -> InputMessage:
+    """Convert a decoded input message of the type ``adapters`` give the input.
+
+    Raises BagError if it lacks a field of that type (``docs/interfaces.md`` for our own
+    types): a foreign schema may still lack a field, which is checked here rather than trusted.
+    Also a BagError when its stamp (or the log time standing in for a zero or missing stamp) is
+    not a valid ROS Time: the outputs carry it.
     """
+    adapter = adapters.of(name)
     try:
-        stamp = header_stamp_ns(message) or log_time_ns
-        stamp_fields(stamp)
-        frame_id = str(message.header.frame_id)
-        sample = sample_from_values(name, stamp, message_values(INPUT_LAYOUTS[name], message))
+        sample = adapter.adapt(message, log_time_ns)
+        stamp_fields(sample.stamp_ns)
+        frame_id = str(message.header.frame_id) if adapter.type.stamped else ''
     except StampRangeError as err:
         raise BagError(f'topic {topic}: message at log time {log_time_ns} ns: {err}') from err
     except (AttributeError, TypeError, ValueError) as err:
+        where = 'in docs/interfaces.md' if adapter.type.native else f'of {adapter.type.value}'
         raise BagError(f'topic {topic}: message at log time {log_time_ns} ns lacks the fields '
-                       f'of {name} in docs/interfaces.md ({err})') from err
+                       f'of {name} {where} ({err})') from err
     return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=frame_id, sample=sample)
 
 

@@ -9,6 +9,13 @@ arrived before it plays on. So nothing depends on wall-clock pacing: the run is 
 node answers, and no input is sent before the previous answer is in, which keeps the
 best-effort inputs from being lost.
 
+Each input is published on the topic the node subscribes to (``inputs.<input>.topic`` of the
+parameter file, under the namespace; the ``--remap`` rules rename the bag's topics to those) in
+the bag's type, which is the one ``inputs.<input>.type`` names: the node converts a standard
+type itself. A headerless input (``std_msgs``) is stamped by the node with its clock at receipt,
+the sim time just published; the player sends its ``/clock`` first
+(:class:`~tract_estimator.player.lockstep.InputRoute`).
+
 ``OUT.mcap`` has the layout of an offline replay: every input-bag message copied through, plus
 the node's outputs (:data:`~tract_estimator.messages.outputs.OUTPUTS`) exactly as received
 (their CDR bytes), each written with the log time of the wheel-speed message it answers. That
@@ -19,22 +26,29 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
 from tract_estimator.bag.output import OutputSet, check_output
+from tract_estimator.config.inputs import InputsConfig, load_inputs
 from tract_estimator.messages.layouts import header_stamp_ns
 from tract_estimator.messages.topics import topic_name
 from tract_estimator.player.errors import LiveRunError
-from tract_estimator.player.lockstep import DIAGNOSTICS_TOPIC, LiveSettings, LockstepPlayer
+from tract_estimator.player.lockstep import (
+    DIAGNOSTICS_TOPIC,
+    InputRoute,
+    LiveSettings,
+    LockstepPlayer,
+)
 from tract_estimator.replay.conversions import InputMessage, to_input
 from tract_estimator.replay.offline import OUTPUTS_TYPES, BagCopier, TruthReader
 from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator
 from tract_estimator.replay.tables import ReplayLog
-from tract_estimator.replay.topic_matching import find_topics
+from tract_estimator.replay.topic_matching import BagTopics, TopicRemap, find_topics
+from tract_estimator.ros.conversions import INPUT_MESSAGE_TYPES, message_class
 from tract_estimator.runtime import GearSample, InputName, TorqueSample
 
 __all__ = ['LiveReplayError', 'LiveReplaySummary', 'LiveSettings', 'replay_live']
@@ -81,9 +95,25 @@ class LiveReplaySummary:
                 'diagnostics': self.diagnostics, 'elapsed_s': self.elapsed_s}
 
 
+def input_routes(topics: BagTopics, inputs: InputsConfig) -> dict[InputName, InputRoute]:
+    """Where the player publishes each input: the topic it plays as, in the bag's type.
+
+    The bag's type is the one ``inputs.<input>.type`` names (:func:`find_topics` checked it).
+    """
+    routes: dict[InputName, InputRoute] = {}
+    for name in InputName:
+        input_type = inputs.type_of(name)
+        message_type = (INPUT_MESSAGE_TYPES[name] if input_type.native
+                        else message_class(input_type.value))
+        routes[name] = InputRoute(topic=topics.played[name.value], message_type=message_type,
+                                  stamped=input_type.stamped)
+    return routes
+
+
 def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike[str],
                 out_path: str | os.PathLike[str], *,
                 settings: LiveSettings | None = None,
+                remaps: Sequence[TopicRemap] = (),
                 env: Mapping[str, str] | None = None,
                 log: ReplayLog | None = None,
                 progress: Callable[[float], None] | None = None,
@@ -98,6 +128,8 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
             a file of the input bag or the parameter file, nor lie in an input bag directory.
         settings: The namespace of the inputs to replay (None to accept the only one in the
             bag), timeouts, diagnostics and the node's options.
+        remaps: ``FROM:=TO`` rules: the bag's topic FROM plays as TO. The inputs are found by
+            the ``inputs.*`` of ``params_file``, which the node reads too.
         env: Environment of the node process (``os.environ`` when None). Nothing is forced:
             ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are the caller's choice.
             The player in this process uses the same ``ROS_DOMAIN_ID``; its discovery range
@@ -115,6 +147,7 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
         The summary of the run, with the node's exit code.
 
     Raises:
+        ParameterFileError: The parameter file's ``inputs.*`` are invalid.
         BagError: The bag is unreadable or lacks the inputs (before anything starts).
         NodeRefusedError: The node exited at start-up refusing its parameter file (its output
             says why).
@@ -129,17 +162,20 @@ def replay_live(bag_path: str | os.PathLike[str], params_file: str | os.PathLike
     check_output(out, inputs=(bag, params_file))
     stop = should_stop or (lambda: False)
     started = time.monotonic()
+    config = load_inputs(Path(params_file))
     with BagReader(bag) as reader:
-        topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
+        topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace,
+                             inputs=config, remaps=remaps)
         inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
         truth = TruthReader(reader, topics.truth, source=bag)
         summary = SummaryAccumulator(compare_truth='truth/wheel_loads' in topics.truth)
         outputs = {relative: topic_name(topics.namespace, relative) for relative in OUTPUTS_TYPES}
         player = LockstepPlayer(params_file, topics.namespace,
                                 settings=replace(settings, namespace=topics.namespace),
-                                env=env, should_stop=stop, node_name='tract_replay_player')
+                                env=env, should_stop=stop, node_name='tract_replay_player',
+                                routes=input_routes(topics, config))
         with player:
-            run = _ReplayLoop(reader, player, summary, log, stop)
+            run = _ReplayLoop(reader, player, summary, log, stop, config)
             with BagWriter(out, inputs=(bag, params_file), output_set=output_set) as writer:
                 run.play(writer, inputs, truth, outputs, progress)
     result = summary.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
@@ -154,8 +190,9 @@ class _ReplayLoop:
     """The replay loop: copy, send each input, wait for each answer, write."""
 
     def __init__(self, reader: BagReader, player: LockstepPlayer, summary: SummaryAccumulator,
-                 log: ReplayLog | None, stop: Callable[[], bool]) -> None:
+                 log: ReplayLog | None, stop: Callable[[], bool], inputs: InputsConfig) -> None:
         self.reader, self.player = reader, player
+        self.adapters = inputs.adapters
         self.summary, self.log, self.stop = summary, log, stop
         self.interrupted = False
         self.diagnostics = 0
@@ -180,7 +217,8 @@ class _ReplayLoop:
             name = inputs.get(channel.topic)
             if name is not None:
                 raw = reader.decode(message)
-                decoded = to_input(name, raw, message.log_time_ns, topic=channel.topic)
+                decoded = to_input(name, raw, message.log_time_ns, topic=channel.topic,
+                                   adapters=self.adapters)
                 summary.add_input(decoded)
                 if log is not None:
                     log.add_input(decoded)

@@ -8,7 +8,10 @@ stamp. Every message of the input bag is copied through unchanged (same bytes, s
 channel metadata), except messages on the output topics, which the new outputs replace.
 Nothing depends on the wall clock, so a replay is deterministic.
 
-Inputs and truth whose schema is our installed definition are read straight from their CDR
+The inputs are found by the topics and types of the parameter file's ``inputs.*``, after the
+``--remap`` rules (:mod:`tract_estimator.replay.topic_matching`); inputs in a standard type are
+converted by the same adapters as in the node, those without a header stamped with their log
+time. Inputs and truth whose schema is our installed definition are read straight from their CDR
 bytes (:func:`tract_estimator.messages.cdr.decode`); anything else goes through ``mcap_ros2``.
 The summary is kept as running totals
 (:class:`~tract_estimator.replay.summary.SummaryAccumulator`), so memory stays flat however
@@ -26,6 +29,7 @@ from pathlib import Path
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import BagChannel, BagMessage, BagReader, BagWriter, OfferedQos
 from tract_estimator.bag.output import OutputSet, check_output
+from tract_estimator.config.inputs import InputsConfig
 from tract_estimator.core.params import TractionParams
 from tract_estimator.messages.cdr import Value, decode
 from tract_estimator.messages.layouts import (
@@ -44,15 +48,12 @@ from tract_estimator.replay.conversions import (
 )
 from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator
 from tract_estimator.replay.tables import ReplayLog
-from tract_estimator.replay.topic_matching import find_topics
+from tract_estimator.replay.topic_matching import TopicRemap, find_topics
 from tract_estimator.runtime import (
     Estimator,
     EstimatorOutput,
     EstimatorSettings,
-    GearSample,
     InputName,
-    TorqueSample,
-    WheelSpeedSample,
 )
 
 PROGRESS_EVERY = 2000
@@ -66,26 +67,23 @@ class ReplaySettings:
     Attributes:
         estimator: Timeouts, plausibility limits and fallback cap, as the node's parameters.
         namespace: Namespace of the inputs to replay; None to accept the only one in the bag.
+        inputs: The inputs' topics, types and conversions (``inputs.*``).
+        remaps: ``FROM:=TO`` rules: the bag's topic FROM plays as TO.
     """
 
     estimator: EstimatorSettings = field(default_factory=EstimatorSettings)
     namespace: str | None = None
+    inputs: InputsConfig = field(default_factory=InputsConfig)
+    remaps: tuple[TopicRemap, ...] = ()
 
 
 def feed(estimator: Estimator, message: InputMessage) -> EstimatorOutput | None:
     """Give one input to the estimator as the node's callback would; the output for wheel speeds.
 
-    Torque and gear samples return None; a wheel-speed sample returns its output.
+    Torque and gear samples return None; a wheel-speed sample (or a rejected wheel-speed
+    message) returns its output.
     """
-    sample = message.sample
-    if isinstance(sample, TorqueSample):
-        estimator.on_engine_torque(sample)
-        return None
-    if isinstance(sample, GearSample):
-        estimator.on_gear(sample)
-        return None
-    assert isinstance(sample, WheelSpeedSample)  # InputMessage allows no other type
-    return estimator.on_wheel_speeds(sample)
+    return estimator.on_input(message.sample)
 
 
 def estimate_stream(estimator: Estimator, messages: Iterable[InputMessage],
@@ -177,13 +175,15 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
     bag, out = Path(bag_path), Path(out_path)
     check_output(out, inputs=(bag,))
     with BagReader(bag) as reader:
-        topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace)
+        topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace,
+                             inputs=settings.inputs, remaps=settings.remaps)
         summary = SummaryAccumulator(compare_truth='truth/wheel_loads' in topics.truth)
         inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
         truth = TruthReader(reader, topics.truth, source=bag)
         outputs = {output.topic: topic_name(topics.namespace, output.topic) for output in OUTPUTS}
         layouts = {channel.key: fixed_layout(channel) for channel in reader.channels}
         estimator = Estimator(params, settings.estimator)
+        adapters = settings.inputs.adapters
         with BagWriter(out, inputs=(bag,), output_set=output_set) as writer:
             copier = BagCopier(reader, writer, set(outputs.values()))
             output_ids = {relative: writer.add_topic(topic, OUTPUTS_TYPES[relative],
@@ -200,7 +200,7 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
                         name, layout, message.data, log_time)
                     if decoded is None:
                         decoded = to_input(name, reader.decode(message), log_time,
-                                           topic=channel.topic)
+                                           topic=channel.topic, adapters=adapters)
                     summary.add_input(decoded)
                     if log is not None:
                         log.add_input(decoded)

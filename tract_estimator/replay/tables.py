@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 from tract_estimator.bag.output import OutputSet, atomic_output
 from tract_estimator.messages.outputs import OUTPUTS, WHEEL_NAMES, message_columns
 from tract_estimator.messages.topics import TRUTH_TOPICS
-from tract_estimator.runtime import InputName
+from tract_estimator.runtime import InputName, InputRejection
 
 if TYPE_CHECKING:
     from collections.abc import Iterable
@@ -70,12 +70,13 @@ class ReplayLog:
         self.first_stamp_ns: int | None = None
 
     def add_input(self, message: InputMessage) -> None:
-        """Record an input message."""
+        """Record an input message; one that gave no sample (a rejection) has no row."""
         sample = message.sample
         if self.first_stamp_ns is None:
             self.first_stamp_ns = sample.stamp_ns
-        self.tables[message.name.value].append(message.log_time_ns, sample.stamp_ns,
-                                               sample.values)
+        if not isinstance(sample, InputRejection):
+            self.tables[message.name.value].append(message.log_time_ns, sample.stamp_ns,
+                                                   sample.values)
 
     def add_output(self, log_time_ns: int, record: OutputRecord) -> None:
         """Record the outputs of one wheel-speed sample, logged at ``log_time_ns``."""
