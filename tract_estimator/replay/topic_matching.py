@@ -32,6 +32,11 @@ from tract_estimator.messages.topics import TRUTH_TOPICS, topic_name, type_short
 from tract_estimator.runtime import InputName
 
 
+def _absolute(topic: str) -> str:
+    """``topic`` resolved in the root namespace."""
+    return topic if topic.startswith('/') else f'/{topic}'
+
+
 @dataclass(frozen=True, slots=True)
 class TopicRemap:
     """One ``FROM:=TO`` rule: the bag's topic ``source`` plays as ``target``.
@@ -54,7 +59,7 @@ class TopicRemap:
             problem = topic_name_problem(part)
             if problem is not None:
                 raise ValueError(f'--remap {text!r}: {part!r} is {problem}')
-        return cls(source=topic_name('', source), target=topic_name('', target))
+        return cls(source=_absolute(source), target=_absolute(target))
 
     def __str__(self) -> str:
         """``FROM:=TO``."""
@@ -176,7 +181,8 @@ def find_topics(channels: Sequence[BagChannel], *, source: str,
             f'inputs split across namespaces {sorted(candidates)}']
         problems.extend(wrong_type)
         topics = ', '.join(sorted(renamed)) or 'none'
-        raise BagError(f'{source}: {"; ".join(problems)} (topics in the bag: {topics})')
+        raise BagError(f'{source}: {"; ".join(problems)} (topics in the bag: {topics}; name '
+                       'the inputs with --remap FROM:=TO or inputs.<input>.topic and .type)')
     if len(complete) > 1:
         names = ', '.join(found or '/' for found in sorted(complete))
         raise BagError(f'{source}: inputs under several namespaces ({names}); choose one '
