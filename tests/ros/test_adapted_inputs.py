@@ -155,11 +155,14 @@ def test_a_code_not_in_the_table_and_a_missing_joint_are_invalid(ros: Ros,
 
 
 def test_units_may_change_while_running_but_topics_may_not(ros: Ros, tmp_path: Path) -> None:
-    """inputs.wheel_speeds.unit updates the conversion; topic and type are read-only."""
+    """Unit and tire radius update the conversion; topic and type are read-only."""
     node, _, _ = _start(ros, _config(tmp_path))
     result = node.set_parameters([Parameter('inputs.wheel_speeds.unit', value='km/h')])[0]
     assert result.successful, result.reason
-    assert node._configuration.inputs.adapters.wheel_speeds.unit.value == 'km/h'
+    result = node.set_parameters([Parameter('vehicle.tire_radius_m', value=0.35)])[0]
+    assert result.successful, result.reason
+    adapter = node.inputs.adapters.wheel_speeds
+    assert (adapter.unit.value, adapter.tire_radius_m) == ('km/h', 0.35)
     for name, value in (('inputs.wheel_speeds.topic', 'other'),
                         ('inputs.gear.type', 'std_msgs/msg/UInt8')):
         result = node.set_parameters([Parameter(name, value=value)])[0]

@@ -202,6 +202,11 @@ class TractEstimatorNode(TypedNode):
         """The estimator the node feeds (for inspection; do not feed it from outside)."""
         return self._estimator
 
+    @property
+    def inputs(self) -> InputsConfig:
+        """Where the inputs come from and how they are converted, as now configured."""
+        return self._configuration.inputs
+
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
 
