@@ -283,12 +283,12 @@ def test_standard_types_give_the_native_outputs(tmp_path: Path,
 def test_standard_types_through_the_node(tmp_path: Path, native: tuple[Path, ReplaySummary],
                                          ros_env: dict[str, str]) -> None:
     """Through the node (--live): the player publishes the standard types, the node adapts."""
-    from tract_estimator.replay.live import LiveSettings, replay_live
+    from tract_estimator.replay.live import replay_live
 
     bag = write_standard(tmp_path / 'standard')
     params = standard_params(tmp_path / 'standard.yaml')
-    result = replay_live(bag, params, tmp_path / 'live.mcap', env=ros_env, settings=LiveSettings(
-        remaps=parse_remaps([f'{TORQUE_TOPIC}:=/vehicle/engine/torque_actual'])))
+    result = replay_live(bag, params, tmp_path / 'live.mcap', env=ros_env,
+                         remaps=parse_remaps([f'{TORQUE_TOPIC}:=/vehicle/engine/torque_actual']))
     assert result.node_exit_code == 0, result.node_output
     assert result.summary.status_counts == native[1].status_counts
     assert_same_outputs(tmp_path / 'live.mcap', native[0])

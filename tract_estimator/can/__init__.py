@@ -20,11 +20,10 @@ from tract_estimator.can.mapping import (
     GearSource,
     SignalMap,
     SignalSource,
-    SpeedUnit,
     TireRadius,
-    TorqueUnit,
     load_signal_map,
 )
+from tract_estimator.core.units import SpeedUnit, TorqueUnit
 
 __all__ = [
     'LOG_FORMATS',
