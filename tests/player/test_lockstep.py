@@ -123,12 +123,14 @@ class _Publisher:
         self.log.append((self.clock(), self.topic, msg))
 
 
-def _sender(settle_s: float = INPUT_SETTLE_S) -> tuple[StepSender, list[tuple[float, str, Any]]]:
+def _sender(settle_s: float = INPUT_SETTLE_S, headerless: frozenset[InputName] = frozenset(),
+            ) -> tuple[StepSender, list[tuple[float, str, Any]]]:
     clock = _Clock()
     log: list[tuple[float, str, Any]] = []
     publishers = {topic: _Publisher(topic, clock, log)
                   for topic in ('/clock', *(name.value for name in InputName))}
-    return StepSender(publishers, spin=_Spins(clock), settle_s=settle_s, clock=clock), log
+    return StepSender(publishers, spin=_Spins(clock), settle_s=settle_s, clock=clock,
+                      headerless=headerless), log
 
 
 def test_each_input_follows_its_clock_and_the_wheel_speeds_follow_the_pause() -> None:
@@ -144,6 +146,16 @@ def test_each_input_follows_its_clock_and_the_wheel_speeds_follow_the_pause() ->
     assert [msg for _, topic, msg in log if topic != '/clock'] == [b'torque', b'gear', b'speeds']
     times = {topic: time_s for time_s, topic, _ in log if topic != '/clock'}
     assert times['wheel_speeds'] - times['gear'] == pytest.approx(0.001)
+
+
+def test_a_headerless_input_follows_its_clock_by_the_pause() -> None:
+    """An input the node stamps at receipt goes out settle_s after its /clock; others at once."""
+    sender, log = _sender(TICK_S, headerless=frozenset({InputName.ENGINE_TORQUE}))
+    sender.send(InputName.ENGINE_TORQUE, 1, b'torque')
+    sender.send(InputName.GEAR, 2, b'gear')
+    times = [(topic, time_s) for time_s, topic, _ in log]
+    assert times == [('/clock', 0.0), ('engine_torque', TICK_S), ('/clock', TICK_S),
+                     ('gear', TICK_S)]
 
 
 def test_a_resend_repeats_the_step_until_it_ends() -> None:
