@@ -140,7 +140,7 @@ def test_a_parameter_file_with_standard_inputs(tmp_path: Path) -> None:
      'tract_estimator_msgs/msg/GearState carries the gear index'),
     ({'inputs.gear.type': 'std_msgs/msg/Int8', 'inputs.gear.values': ['1:1', 61]},
      "inputs.gear.values = ['1:1', 61]: must be a non-empty list of strings (quote each "
-     'item: YAML reads 1:1 unquoted as the number 61)'),
+     "item, e.g. ['1:1', '78:0'])"),
     ({'inputs.gear.type': 'std_msgs/msg/Int8', 'inputs.gear.values': ['1=1']},
      "inputs.gear.values[0] = '1=1': must be 'code:index' with whole numbers, e.g. '78:0' "
      "(or the one entry 'identity')"),

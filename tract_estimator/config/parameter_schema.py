@@ -164,8 +164,8 @@ def value_problem(spec: ParameterSpec, value: object) -> str | None:
         if isinstance(value, list | tuple) and value and all(
                 isinstance(item, str) for item in value):
             return None
-        return (f'{spec.name} = {value!r}: must be a non-empty list of strings (quote each item: '
-                'YAML reads 1:1 unquoted as the number 61)')
+        return (f'{spec.name} = {value!r}: must be a non-empty list of strings (quote each '
+                "item, e.g. ['1:1', '78:0'])")
     if spec.kind is ParameterKind.INTEGER_ARRAY:
         if isinstance(value, list | tuple) and value and all(
                 isinstance(item, int) and not isinstance(item, bool) for item in value):
