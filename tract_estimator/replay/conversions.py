@@ -21,6 +21,7 @@ from tract_estimator.messages.definitions import message_definition
 from tract_estimator.messages.errors import MessageDefinitionError
 from tract_estimator.messages.layouts import (
     MessageLayout,
+    header_stamp_ns,
     layout_of,
 )
 from tract_estimator.messages.stamps import MAX_STAMP_NS, StampRangeError, stamp_fields
@@ -67,6 +68,8 @@ def to_input(name: InputName, message: Any, log_time_ns: int, *, topic: str,
     """
     adapter = adapters.of(name)
     try:
+        if adapter.type.stamped:
+            header_stamp_ns(message)  # a header stamp that is no ROS Time is refused
         sample = adapter.adapt(message, log_time_ns)
         stamp_fields(sample.stamp_ns)
         frame_id = str(message.header.frame_id) if adapter.type.stamped else ''
