@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 
 import pytest
 
@@ -75,3 +77,46 @@ def test_an_error_a_subcommand_lets_through_exits_with_the_tables_code(
     err = capsys.readouterr().err
     assert err.startswith('tract limits: ') and err.count('\n') == 1
     assert 'Traceback' not in err
+
+
+def test_the_console_scripts_install_stop_signals_before_importing_the_subsystems() -> None:
+    """Importing the entry points loads only the exit-status enum and the stop-signal module.
+
+    Anything more would widen the window in which a SIGINT or SIGTERM at start-up ends the
+    process with a traceback; the error table (which reaches every subsystem, the CAN and bag
+    libraries included) is imported only with the program.
+    """
+    probe = (
+        'import sys\n'
+        'import tract_estimator.cli.entry_points\n'
+        "print(' '.join(sorted(m for m in sys.modules if m.startswith('tract_estimator'))))\n"
+        "print(' '.join(m for m in ('rclpy', 'numpy', 'mcap', 'cantools', 'can', 'yaml')\n"
+        '               if m in sys.modules))\n')
+    done = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                          check=True, timeout=60)
+    ours, libraries = [*done.stdout.splitlines(), '', ''][:2]
+    assert set(ours.split()) == {
+        'tract_estimator', 'tract_estimator.cli', 'tract_estimator.cli.entry_points',
+        'tract_estimator.cli.exit_status', 'tract_estimator.ros',
+        'tract_estimator.ros.stop_signals'}
+    assert libraries == ''
+
+
+def test_the_node_does_not_import_the_analysts_libraries() -> None:
+    """The node's import closure holds none of the replay, fleet or CAN libraries."""
+    probe = (
+        'import sys\n'
+        'import tract_estimator.ros.node\n'
+        "print(' '.join(m for m in ('mcap', 'mcap_ros2', 'rosbags', 'cantools', 'can',\n"
+        "                          'pyarrow', 'dask', 'distributed', 'matplotlib')\n"
+        '               if m in sys.modules))\n')
+    done = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                          check=True, timeout=60)
+    assert done.stdout.strip() == ''
+
+
+def test_exit_codes_re_exports_the_exit_status_enum() -> None:
+    """``tract_estimator.cli.exit_codes.ExitCode`` (the documented name) is the same enum."""
+    from tract_estimator.cli import exit_status
+
+    assert ExitCode is exit_status.ExitCode

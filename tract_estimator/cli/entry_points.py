@@ -7,7 +7,7 @@ SIGTERM meanwhile ends the process with one line, never a traceback or a death b
 
 from __future__ import annotations
 
-from tract_estimator.cli.exit_codes import ExitCode
+from tract_estimator.cli.exit_status import ExitCode
 from tract_estimator.ros import stop_signals
 
 

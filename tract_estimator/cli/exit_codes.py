@@ -9,10 +9,9 @@ shows the same table. A new subsystem adds its error types here, next to their k
 
 from __future__ import annotations
 
-from enum import IntEnum
-
 from tract_estimator.bag.errors import BagError
 from tract_estimator.can.errors import CanInputError
+from tract_estimator.cli.exit_status import ExitCode
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.fleet.errors import FleetClusterError, FleetError
 from tract_estimator.messages.errors import MessageDefinitionError
@@ -24,20 +23,6 @@ from tract_estimator.prototype.errors import (
 )
 
 __all__ = ['EXIT_CODES', 'HANDLED_ERRORS', 'ExitCode', 'exit_code']
-
-
-class ExitCode(IntEnum):
-    """What a ``tract`` subcommand returns to the shell."""
-
-    OK = 0
-    FAILED = 1
-    """A run that could not finish: the live node stopped answering or exited, a controller
-    returned a non-finite command, the node exited non-zero when stopped."""
-    BAD_INPUT = 2
-    """Bad arguments, parameter file or bag (also one the node itself refuses at start-up);
-    the message names the problem."""
-    INTERRUPTED = 130
-    """Stopped by SIGINT or SIGTERM; the output bag holds what was done so far."""
 
 
 EXIT_CODES: dict[type[BaseException], ExitCode] = {

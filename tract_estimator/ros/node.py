@@ -414,10 +414,22 @@ EventsExecutor is left out: across processes it neither delivered outputs nor st
 within 20 s here (and it busy-waits and ignores sim time)."""
 
 
+class _SingleThreadedExecutor(SingleThreadedExecutor):
+    # rclpy 7.1.6's Executor.__del__ reads self._sigint_gc, which __init__ sets last: an executor
+    # whose construction a stop signal interrupts (KeyboardInterrupt) or a context shut down
+    # under it (RCLError) prints "Exception ignored in: Executor.__del__" with a traceback when
+    # it is collected. The class default lets such a half-built executor go silently.
+    _sigint_gc = None  # type: ignore[assignment]  # rclpy's shutdown() sets None too
+
+
+class _MultiThreadedExecutor(MultiThreadedExecutor):
+    _sigint_gc = None  # type: ignore[assignment]  # as for _SingleThreadedExecutor
+
+
 def _make_executor(kind: str) -> Executor:
     if kind == 'multi':
-        return MultiThreadedExecutor()
-    return SingleThreadedExecutor()
+        return _MultiThreadedExecutor()
+    return _SingleThreadedExecutor()
 
 
 def _usage_epilog() -> str:
