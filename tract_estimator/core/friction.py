@@ -41,7 +41,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from enum import IntEnum, StrEnum
-from typing import TypedDict
 
 from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT, check_range
 
@@ -321,19 +320,19 @@ def _noise(variance: float, second_difference: float, alpha: float, seed: float)
     return _lowpass(variance, sample, alpha)
 
 
-class _Filters(TypedDict):
-    """The fields of a :class:`WheelTrack` every sample sets, whatever the episode does."""
-
-    slip: float
-    slip_fast: float
-    ratio: float
-    ratio_fast: float
-    raw: tuple[tuple[float, float], tuple[float, float]]
-    slip_noise: float
-    ratio_noise: float
-    runup_samples: int
-    runup_ratio: float
-    runup_slip: float
+def _with_episode(common: WheelTrack, *, pending_s: float = 0.0, pending_low: float = 0.0,
+                  pending_high: float = 0.0, past_peak: bool = False, episode_s: float = 0.0,
+                  episode_ratio: float = 0.0, settling: bool = False, settle_high: float = 0.0,
+                  best_ratio: float = 0.0, best_slip: float = 0.0) -> WheelTrack:
+    """``common``'s filters, noise and run-up with this detection and episode."""
+    return WheelTrack(slip=common.slip, slip_fast=common.slip_fast, ratio=common.ratio,
+                      ratio_fast=common.ratio_fast, raw=common.raw,
+                      slip_noise=common.slip_noise, ratio_noise=common.ratio_noise,
+                      runup_samples=common.runup_samples, runup_ratio=common.runup_ratio,
+                      runup_slip=common.runup_slip, pending_s=pending_s,
+                      pending_low=pending_low, pending_high=pending_high, past_peak=past_peak,
+                      episode_s=episode_s, episode_ratio=episode_ratio, settling=settling,
+                      settle_high=settle_high, best_ratio=best_ratio, best_slip=best_slip)
 
 
 def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSettings, dt: float,
@@ -371,10 +370,11 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
             runup_ratio, runup_slip = shown, slip
     else:
         runup_samples, runup_ratio, runup_slip = 0, 0.0, 0.0
-    common = _Filters(slip=slip, slip_fast=slip_fast, ratio=ratio, ratio_fast=ratio_fast,
-                      raw=(raw, track.raw[0]), slip_noise=slip_noise, ratio_noise=ratio_noise,
-                      runup_samples=runup_samples, runup_ratio=runup_ratio,
-                      runup_slip=runup_slip)
+    # The filters, noise and run-up of this sample, before any peak decision.
+    common = WheelTrack(slip=slip, slip_fast=slip_fast, ratio=ratio, ratio_fast=ratio_fast,
+                        raw=(raw, track.raw[0]), slip_noise=slip_noise,
+                        ratio_noise=ratio_noise, runup_samples=runup_samples,
+                        runup_ratio=runup_ratio, runup_slip=runup_slip)
     if not track.past_peak:
         # The slip grows while the force ratio does not: dm/ds <= 0, the top of the curve.
         # Either the ratio falls below its own recent average while the slip jumps (a sudden
@@ -397,22 +397,22 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
         if jumped and pending_s >= settings.detection_hold_s:
             # A sudden drop: the first of the samples that showed it may straddle the old road;
             # the episode settles over them.
-            return WheelTrack(**common, past_peak=True, episode_s=pending_s,
-                              episode_ratio=pending_low, settling=True,
-                              settle_high=pending_high, best_ratio=pending_low,
-                              best_slip=slip)
+            return _with_episode(common, past_peak=True, episode_s=pending_s,
+                                 episode_ratio=pending_low, settling=True,
+                                 settle_high=pending_high, best_ratio=pending_low,
+                                 best_slip=slip)
         if above_floor and flat:
             if shown * (1.0 + SETTLE_JUMP) < runup_ratio:
                 # The ratio fell hard during the run-up: a sudden drop seen through noise or
                 # a slow filter. Settle as for one, from what is shown now.
-                return WheelTrack(**common, past_peak=True, episode_ratio=shown,
-                                  settling=True, settle_high=runup_ratio, best_ratio=shown,
-                                  best_slip=slip)
+                return _with_episode(common, past_peak=True, episode_ratio=shown,
+                                     settling=True, settle_high=runup_ratio,
+                                     best_ratio=shown, best_slip=slip)
             start = max(runup_ratio, shown)
-            return WheelTrack(**common, past_peak=True, episode_ratio=start,
-                              settle_high=start, best_ratio=start, best_slip=slip)
-        return WheelTrack(**common, pending_s=pending_s, pending_low=pending_low,
-                          pending_high=pending_high)
+            return _with_episode(common, past_peak=True, episode_ratio=start,
+                                 settle_high=start, best_ratio=start, best_slip=slip)
+        return _with_episode(common, pending_s=pending_s, pending_low=pending_low,
+                             pending_high=pending_high)
     episode_s = track.episode_s + dt
     # A noisy ratio has a slower identification filter: it takes that much longer to settle.
     lag_s = 3.0 * dt / -math.log1p(-ratio_alpha) if ratio_alpha < 1.0 else 0.0
@@ -440,10 +440,10 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
                                and slip_fast - slip > STABLE_SLIP_FALL + slip_margin
                                and ratio < (1.0 - PEAK_RISE) * ratio_fast - ratio_margin)
     if back_on_the_stable_side or slip <= settings.min_peak_slip:
-        return WheelTrack(**common)
-    return WheelTrack(**common, past_peak=True, episode_s=episode_s,
-                      episode_ratio=episode_ratio, settling=settling, settle_high=settle_high,
-                      best_ratio=best_ratio, best_slip=best_slip)
+        return common
+    return _with_episode(common, past_peak=True, episode_s=episode_s,
+                         episode_ratio=episode_ratio, settling=settling,
+                         settle_high=settle_high, best_ratio=best_ratio, best_slip=best_slip)
 
 
 def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: float,
