@@ -7,6 +7,7 @@ wheel-speed sample. It is pure: the caller supplies the latest torque, gear and 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 from tract_estimator.core.cap import torque_cap_nm, traction_margin
 from tract_estimator.core.drive import accel_mps2, drive_force_n
@@ -21,7 +22,7 @@ STANDSTILL_SPEED_MPS = 0.05
 """Below this speed the direction of travel is taken from the gear, not the wheels."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Estimate:
     """The estimator's answer at one operating point.
 
@@ -43,19 +44,35 @@ class Estimate:
         slip_ratio: Slip of each wheel, front_left, front_right, rear_left, rear_right.
     """
 
-    speed_mps: float
-    drive_force_n: float
-    transmitted_force_n: float
-    accel_mps2: float
-    limit: TractionLimit
-    margin: float
-    torque_cap_nm: float
-    cap_active: bool
-    loads: WheelLoads
-    slip_ratio: tuple[float, float, float, float]
+    speed_mps: Final[float]
+    drive_force_n: Final[float]
+    transmitted_force_n: Final[float]
+    accel_mps2: Final[float]
+    limit: Final[TractionLimit]
+    margin: Final[float]
+    torque_cap_nm: Final[float]
+    cap_active: Final[bool]
+    loads: Final[WheelLoads]
+    slip_ratio: Final[tuple[float, float, float, float]]
+
+    def __init__(self, speed_mps: float, drive_force_n: float, transmitted_force_n: float,
+                 accel_mps2: float, limit: TractionLimit, margin: float, torque_cap_nm: float,
+                 cap_active: bool, loads: WheelLoads,
+                 slip_ratio: tuple[float, float, float, float]) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.speed_mps = speed_mps
+        self.drive_force_n = drive_force_n
+        self.transmitted_force_n = transmitted_force_n
+        self.accel_mps2 = accel_mps2
+        self.limit = limit
+        self.margin = margin
+        self.torque_cap_nm = torque_cap_nm
+        self.cap_active = cap_active
+        self.loads = loads
+        self.slip_ratio = slip_ratio
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Kinematics:
     """What the wheel speeds and the gear say before any force is computed.
 
@@ -67,10 +84,18 @@ class Kinematics:
         slip_ratio: Slip of each wheel, front_left, front_right, rear_left, rear_right.
     """
 
-    gear: GearModel
-    speed_mps: float
-    travel: int
-    slip_ratio: tuple[float, float, float, float]
+    gear: Final[GearModel]
+    speed_mps: Final[float]
+    travel: Final[int]
+    slip_ratio: Final[tuple[float, float, float, float]]
+
+    def __init__(self, gear: GearModel, speed_mps: float, travel: int,
+                 slip_ratio: tuple[float, float, float, float]) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.gear = gear
+        self.speed_mps = speed_mps
+        self.travel = travel
+        self.slip_ratio = slip_ratio
 
 
 def kinematics(model: VehicleModel, *, engine_torque_nm: float, gear: int,

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Final
 
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.model import AxleModel, VehicleModel
@@ -36,7 +37,7 @@ class LimitReason(StrEnum):
     """A wheel would leave the ground before friction runs out."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class TractionLimit:
     """The largest drive force the tires can transmit in one direction.
 
@@ -49,11 +50,20 @@ class TractionLimit:
         reason: The kind of constraint that binds.
     """
 
-    force_n: float
-    direction: int
-    friction_coefficient: float
-    limited_by: str
-    reason: LimitReason
+    force_n: Final[float]
+    direction: Final[int]
+    friction_coefficient: Final[float]
+    limited_by: Final[str]
+    reason: Final[LimitReason]
+
+    def __init__(self, force_n: float, direction: int, friction_coefficient: float,
+                 limited_by: str, reason: LimitReason) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.force_n = force_n
+        self.direction = direction
+        self.friction_coefficient = friction_coefficient
+        self.limited_by = limited_by
+        self.reason = reason
 
 
 def _axle_loads_affine(model: VehicleModel, direction: int, travel: int,

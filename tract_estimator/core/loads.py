@@ -7,6 +7,7 @@ transverse shift that drive torque causes through a solid drive axle, on both ax
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 from tract_estimator.core.model import VehicleModel
 
@@ -14,14 +15,22 @@ WHEEL_NAMES = ('front_left', 'front_right', 'rear_left', 'rear_right')
 """Wheel order used by every per-wheel tuple and message of the package."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class WheelLoads:
     """Normal load on each tire [N]."""
 
-    front_left_n: float
-    front_right_n: float
-    rear_left_n: float
-    rear_right_n: float
+    front_left_n: Final[float]
+    front_right_n: Final[float]
+    rear_left_n: Final[float]
+    rear_right_n: Final[float]
+
+    def __init__(self, front_left_n: float, front_right_n: float, rear_left_n: float,
+                 rear_right_n: float) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.front_left_n = front_left_n
+        self.front_right_n = front_right_n
+        self.rear_left_n = rear_left_n
+        self.rear_right_n = rear_right_n
 
     @property
     def front_axle_n(self) -> float:

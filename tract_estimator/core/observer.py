@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 from tract_estimator.core.driveline import GearModel, wheel_torque_nm
 from tract_estimator.core.model import VehicleModel
@@ -47,7 +48,7 @@ HELD_SPEED_TOLERANCE = 0.01
 _HELD_SPEED_FLOOR_RADPS = 0.1
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class ObserverState:
     """The observer between two samples.
 
@@ -61,12 +62,24 @@ class ObserverState:
         primed: Whether the forces hold values (from the second sample on).
     """
 
-    stamp_ns: int
-    wheel_speeds_radps: WheelQuad
-    raw_forces_n: WheelQuad = (0.0, 0.0, 0.0, 0.0)
-    forces_n: WheelQuad = (0.0, 0.0, 0.0, 0.0)
-    dt_s: float = 0.0
-    primed: bool = False
+    stamp_ns: Final[int]
+    wheel_speeds_radps: Final[WheelQuad]
+    raw_forces_n: Final[WheelQuad]
+    forces_n: Final[WheelQuad]
+    dt_s: Final[float]
+    primed: Final[bool]
+
+    def __init__(self, stamp_ns: int, wheel_speeds_radps: WheelQuad,
+                 raw_forces_n: WheelQuad = (0.0, 0.0, 0.0, 0.0),
+                 forces_n: WheelQuad = (0.0, 0.0, 0.0, 0.0), dt_s: float = 0.0,
+                 primed: bool = False) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.stamp_ns = stamp_ns
+        self.wheel_speeds_radps = wheel_speeds_radps
+        self.raw_forces_n = raw_forces_n
+        self.forces_n = forces_n
+        self.dt_s = dt_s
+        self.primed = primed
 
     def driven_force_n(self, driven: tuple[bool, bool, bool, bool]) -> float:
         """Sum of the filtered ground forces of the ``driven`` wheels [N]."""

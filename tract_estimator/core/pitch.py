@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Final
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class PitchState:
     """The mode between two samples.
 
@@ -33,9 +34,15 @@ class PitchState:
             [N].
     """
 
-    mode_n: float
-    rate_n_per_s: float = 0.0
-    force_n: float = 0.0
+    mode_n: Final[float]
+    rate_n_per_s: Final[float]
+    force_n: Final[float]
+
+    def __init__(self, mode_n: float, rate_n_per_s: float = 0.0, force_n: float = 0.0) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.mode_n = mode_n
+        self.rate_n_per_s = rate_n_per_s
+        self.force_n = force_n
 
     @classmethod
     def at_rest(cls, force_n: float) -> PitchState:

@@ -23,6 +23,7 @@ import functools
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Final
 
 from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
 from tract_estimator.messages.stamps import stamp_fields
@@ -39,7 +40,7 @@ Value = float | int | bool
 """One primitive value of a message."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class DecodedHeader:
     """The header of a message decoded by :func:`decode`.
 
@@ -48,8 +49,13 @@ class DecodedHeader:
         frame_id: Header frame id.
     """
 
-    stamp_ns: int
-    frame_id: str
+    stamp_ns: Final[int]
+    frame_id: Final[str]
+
+    def __init__(self, stamp_ns: int, frame_id: str) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.stamp_ns = stamp_ns
+        self.frame_id = frame_id
 
 
 def _body_pattern(layout: MessageLayout, offset: int) -> str:

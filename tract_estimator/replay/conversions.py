@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import MESSAGE_ENCODING, SCHEMA_ENCODING, BagChannel
@@ -35,7 +35,7 @@ from tract_estimator.runtime import (
 from tract_estimator.runtime.adapters import InputAdapters
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class InputMessage:
     """One input message ready for the estimator.
 
@@ -48,10 +48,19 @@ class InputMessage:
             message gives no usable sample (a joint missing, a gear code not in the table).
     """
 
-    name: InputName
-    log_time_ns: int
-    frame_id: str
-    sample: TorqueSample | GearSample | WheelSpeedSample | InputRejection
+    name: Final[InputName]
+    log_time_ns: Final[int]
+    frame_id: Final[str]
+    sample: Final[TorqueSample | GearSample | WheelSpeedSample | InputRejection]
+
+    def __init__(self, name: InputName, log_time_ns: int, frame_id: str,
+                 sample: TorqueSample | GearSample | WheelSpeedSample | InputRejection,
+                 ) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.name = name
+        self.log_time_ns = log_time_ns
+        self.frame_id = frame_id
+        self.sample = sample
 
 
 _NATIVE = InputAdapters()

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import Final
 
 from tract_estimator.core.friction import FrictionSource
 
@@ -27,7 +28,7 @@ class Status(IntEnum):
     INVALID = 2
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class OutputRecord:
     """Everything published for one wheel-speed sample, plus the inputs the estimate used.
 
@@ -56,21 +57,47 @@ class OutputRecord:
         friction_source: What ``friction_coefficient`` rests on.
     """
 
-    stamp_ns: int
-    status: Status
-    wheel_loads_n: WheelQuad
-    drive_force_n: float
-    traction_limit_n: float
-    margin: float
-    speed_mps: float
-    accel_mps2: float
-    friction_coefficient: float
-    slip_ratio: WheelQuad
-    torque_cap_nm: float
-    cap_active: bool
-    engine_torque_nm: float
-    gear: int
-    friction_std: float
-    friction_lower_bound: float
-    friction_utilization: float
-    friction_source: FrictionSource
+    stamp_ns: Final[int]
+    status: Final[Status]
+    wheel_loads_n: Final[WheelQuad]
+    drive_force_n: Final[float]
+    traction_limit_n: Final[float]
+    margin: Final[float]
+    speed_mps: Final[float]
+    accel_mps2: Final[float]
+    friction_coefficient: Final[float]
+    slip_ratio: Final[WheelQuad]
+    torque_cap_nm: Final[float]
+    cap_active: Final[bool]
+    engine_torque_nm: Final[float]
+    gear: Final[int]
+    friction_std: Final[float]
+    friction_lower_bound: Final[float]
+    friction_utilization: Final[float]
+    friction_source: Final[FrictionSource]
+
+    def __init__(self, stamp_ns: int, status: Status, wheel_loads_n: WheelQuad,
+                 drive_force_n: float, traction_limit_n: float, margin: float, speed_mps: float,
+                 accel_mps2: float, friction_coefficient: float, slip_ratio: WheelQuad,
+                 torque_cap_nm: float, cap_active: bool, engine_torque_nm: float, gear: int,
+                 friction_std: float, friction_lower_bound: float, friction_utilization: float,
+                 friction_source: FrictionSource) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.stamp_ns = stamp_ns
+        self.status = status
+        self.wheel_loads_n = wheel_loads_n
+        self.drive_force_n = drive_force_n
+        self.traction_limit_n = traction_limit_n
+        self.margin = margin
+        self.speed_mps = speed_mps
+        self.accel_mps2 = accel_mps2
+        self.friction_coefficient = friction_coefficient
+        self.slip_ratio = slip_ratio
+        self.torque_cap_nm = torque_cap_nm
+        self.cap_active = cap_active
+        self.engine_torque_nm = engine_torque_nm
+        self.gear = gear
+        self.friction_std = friction_std
+        self.friction_lower_bound = friction_lower_bound
+        self.friction_utilization = friction_utilization
+        self.friction_source = friction_source
