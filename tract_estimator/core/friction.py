@@ -39,8 +39,9 @@ measured accuracy.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from enum import IntEnum, StrEnum
+from typing import Final
 
 from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT, check_range
 
@@ -165,7 +166,7 @@ SETTING_RANGES: tuple[tuple[str, float, float], ...] = (
 """Closed range of every numeric :class:`FrictionSettings` field: (name, low, high)."""
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class WheelEvidence:
     """What one wheel shows at one sample (inputs of :func:`update_friction`).
 
@@ -176,11 +177,16 @@ class WheelEvidence:
             (the observer's interval mean).
     """
 
-    slip: float
-    force_ratio: float
+    slip: Final[float]
+    force_ratio: Final[float]
+
+    def __init__(self, slip: float, force_ratio: float) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.slip = slip
+        self.force_ratio = force_ratio
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class WheelTrack:
     """One wheel's filtered signals, their noise, its slip run-up and its spin episode.
 
@@ -212,32 +218,63 @@ class WheelTrack:
         best_slip: The slip at which it did.
     """
 
-    slip: float = 0.0
-    slip_fast: float = 0.0
-    ratio: float = 0.0
-    ratio_fast: float = 0.0
-    raw: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0))
-    slip_noise: float = 0.0
-    ratio_noise: float = 0.0
-    runup_samples: int = 0
-    runup_ratio: float = 0.0
-    runup_slip: float = 0.0
-    pending_s: float = 0.0
-    pending_low: float = 0.0
-    pending_high: float = 0.0
-    past_peak: bool = False
-    episode_s: float = 0.0
-    episode_ratio: float = 0.0
-    settling: bool = False
-    settle_high: float = 0.0
-    best_ratio: float = 0.0
-    best_slip: float = 0.0
+    slip: Final[float]
+    slip_fast: Final[float]
+    ratio: Final[float]
+    ratio_fast: Final[float]
+    raw: Final[tuple[tuple[float, float], tuple[float, float]]]
+    slip_noise: Final[float]
+    ratio_noise: Final[float]
+    runup_samples: Final[int]
+    runup_ratio: Final[float]
+    runup_slip: Final[float]
+    pending_s: Final[float]
+    pending_low: Final[float]
+    pending_high: Final[float]
+    past_peak: Final[bool]
+    episode_s: Final[float]
+    episode_ratio: Final[float]
+    settling: Final[bool]
+    settle_high: Final[float]
+    best_ratio: Final[float]
+    best_slip: Final[float]
+
+    def __init__(self, slip: float = 0.0, slip_fast: float = 0.0, ratio: float = 0.0,
+                 ratio_fast: float = 0.0,
+                 raw: tuple[tuple[float, float], tuple[float, float]] = ((0.0, 0.0), (0.0, 0.0)),
+                 slip_noise: float = 0.0, ratio_noise: float = 0.0, runup_samples: int = 0,
+                 runup_ratio: float = 0.0, runup_slip: float = 0.0, pending_s: float = 0.0,
+                 pending_low: float = 0.0, pending_high: float = 0.0, past_peak: bool = False,
+                 episode_s: float = 0.0, episode_ratio: float = 0.0, settling: bool = False,
+                 settle_high: float = 0.0, best_ratio: float = 0.0,
+                 best_slip: float = 0.0) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.slip = slip
+        self.slip_fast = slip_fast
+        self.ratio = ratio
+        self.ratio_fast = ratio_fast
+        self.raw = raw
+        self.slip_noise = slip_noise
+        self.ratio_noise = ratio_noise
+        self.runup_samples = runup_samples
+        self.runup_ratio = runup_ratio
+        self.runup_slip = runup_slip
+        self.pending_s = pending_s
+        self.pending_low = pending_low
+        self.pending_high = pending_high
+        self.past_peak = past_peak
+        self.episode_s = episode_s
+        self.episode_ratio = episode_ratio
+        self.settling = settling
+        self.settle_high = settle_high
+        self.best_ratio = best_ratio
+        self.best_slip = best_slip
 
 
 _IDLE = WheelTrack()
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class FrictionState:
     """The estimate and what it remembers.
 
@@ -254,17 +291,35 @@ class FrictionState:
         primed: Whether the filters hold values (from the first evidence on).
     """
 
-    friction_coefficient: float
-    friction_std: float
-    lower_bound: float = 0.0
-    source: FrictionSource = FrictionSource.PRIOR
-    identified: float = 0.0
-    identified_peak: float = 0.0
-    lower_bound_input: float = 0.0
-    unexcited_m: float = 0.0
-    wheels: tuple[WheelTrack, WheelTrack, WheelTrack, WheelTrack] = field(
-        default=(_IDLE, _IDLE, _IDLE, _IDLE))
-    primed: bool = False
+    friction_coefficient: Final[float]
+    friction_std: Final[float]
+    lower_bound: Final[float]
+    source: Final[FrictionSource]
+    identified: Final[float]
+    identified_peak: Final[float]
+    lower_bound_input: Final[float]
+    unexcited_m: Final[float]
+    wheels: Final[tuple[WheelTrack, WheelTrack, WheelTrack, WheelTrack]]
+    primed: Final[bool]
+
+    def __init__(self, friction_coefficient: float, friction_std: float, lower_bound: float = 0.0,
+                 source: FrictionSource = FrictionSource.PRIOR, identified: float = 0.0,
+                 identified_peak: float = 0.0, lower_bound_input: float = 0.0,
+                 unexcited_m: float = 0.0,
+                 wheels: tuple[WheelTrack, WheelTrack, WheelTrack, WheelTrack] = (
+                     _IDLE, _IDLE, _IDLE, _IDLE),
+                 primed: bool = False) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.friction_coefficient = friction_coefficient
+        self.friction_std = friction_std
+        self.lower_bound = lower_bound
+        self.source = source
+        self.identified = identified
+        self.identified_peak = identified_peak
+        self.lower_bound_input = lower_bound_input
+        self.unexcited_m = unexcited_m
+        self.wheels = wheels
+        self.primed = primed
 
     @property
     def past_peak(self) -> bool:
