@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import StrEnum
+from typing import Final
 
 from tract_estimator.core.driveline import unknown_gear_message
 from tract_estimator.core.estimate import Estimate, Kinematics, evaluate, kinematics
@@ -59,12 +60,17 @@ class InputName(StrEnum):
     WHEEL_SPEEDS = 'wheel_speeds'
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class TorqueSample:
     """Transmission-input torque [N m] stamped ``stamp_ns`` [ns]."""
 
-    stamp_ns: int
-    torque_nm: float
+    stamp_ns: Final[int]
+    torque_nm: Final[float]
+
+    def __init__(self, stamp_ns: int, torque_nm: float) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.stamp_ns = stamp_ns
+        self.torque_nm = torque_nm
 
     @property
     def values(self) -> tuple[float]:
@@ -72,12 +78,17 @@ class TorqueSample:
         return (self.torque_nm,)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class GearSample:
     """Gear index (1..N, 0 neutral, -1 reverse) stamped ``stamp_ns`` [ns]."""
 
-    stamp_ns: int
-    gear: int
+    stamp_ns: Final[int]
+    gear: Final[int]
+
+    def __init__(self, stamp_ns: int, gear: int) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.stamp_ns = stamp_ns
+        self.gear = gear
 
     @property
     def values(self) -> tuple[int]:
@@ -85,12 +96,17 @@ class GearSample:
         return (self.gear,)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class WheelSpeedSample:
     """Wheel speeds [rad/s], front_left, front_right, rear_left, rear_right, at ``stamp_ns``."""
 
-    stamp_ns: int
-    wheel_speeds_radps: WheelQuad
+    stamp_ns: Final[int]
+    wheel_speeds_radps: Final[WheelQuad]
+
+    def __init__(self, stamp_ns: int, wheel_speeds_radps: WheelQuad) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.stamp_ns = stamp_ns
+        self.wheel_speeds_radps = wheel_speeds_radps
 
     @property
     def values(self) -> WheelQuad:
@@ -185,7 +201,7 @@ class InputStats:
         self.last_rejection = reason
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class EstimatorOutput:
     """The estimator's answer to one wheel-speed sample.
 
@@ -196,9 +212,15 @@ class EstimatorOutput:
             does not carry (the binding constraint, the transmitted force).
     """
 
-    record: OutputRecord
-    reasons: tuple[str, ...]
-    estimate: Estimate
+    record: Final[OutputRecord]
+    reasons: Final[tuple[str, ...]]
+    estimate: Final[Estimate]
+
+    def __init__(self, record: OutputRecord, reasons: tuple[str, ...], estimate: Estimate) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.record = record
+        self.reasons = reasons
+        self.estimate = estimate
 
     @property
     def status(self) -> Status:
