@@ -36,6 +36,12 @@ MSG_SOURCES := $(shell find msg_defs)
 PACKAGE_SOURCES := package.xml setup.py setup.cfg pyproject.toml resource/tract_estimator \
 	$(wildcard config launch)
 AMENT_PACKAGES := $(VENV)/share/ament_index/resource_index/packages
+# The hot path compiled in place with mypyc (tract_estimator/compiled.py lists the modules);
+# its manifest records the sources compiled. `make setup NATIVE=0` leaves it pure Python.
+NATIVE ?= 1
+COMPILED_MANIFEST := tract_estimator/compiled.json
+COMPILED_SOURCES := $(patsubst %,%.py,$(subst .,/,$(shell sed -n \
+	"s/^    '\(tract_estimator\.[a-z_.]*\)',$$/\1/p" tract_estimator/compiled.py)))
 
 .PHONY: help setup demo test lint typecheck pytest clean distclean
 
@@ -51,17 +57,18 @@ DEMO_BAG := bags/rwd_wet_open.mcap
 DEMO_PARAMS := bags/gillespie_rwd_wet.yaml
 
 help:
-	@echo 'make setup      create .venv, build tract_estimator_msgs into it, install this package'
+	@echo 'make setup      create .venv, build tract_estimator_msgs into it, install this package,'
+	@echo '                compile the hot path with mypyc (NATIVE=0: pure Python)'
 	@echo 'make demo       replay $(DEMO_BAG) through the live node: out/demo.mcap, out/demo.png'
 	@echo 'make test       setup, then ruff, mypy and pytest'
 	@echo 'make bags       regenerate the scenario bags in bags/ (byte-identical)'
 	@echo 'make soak       the node at 1 kHz for SOAK_S s (default 3600) with faults injected'
 	@echo 'make independent-bags  regenerate bags/independent/ (CommonRoad multi-body model)'
 	@echo 'make fuzz       a long fuzz run: FUZZ_CASES=100000 FUZZ_TARGET=bag|cdr|repair|params|all'
-	@echo 'make clean      remove build/ and out/'
+	@echo 'make clean      remove build/, out/ and the compiled modules'
 	@echo 'make distclean  remove build/, out/ and .venv/'
 
-setup: $(PACKAGE_STAMP) $(MSGS_STAMP)
+setup: $(PACKAGE_STAMP) $(MSGS_STAMP) $(if $(filter 1,$(NATIVE)),$(COMPILED_MANIFEST),native-off)
 
 $(VENV_PYTHON):
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11) and \
@@ -109,6 +116,16 @@ $(PACKAGE_STAMP): $(PACKAGE_SOURCES) Makefile $(REQUIREMENTS_STAMP)
 		ln -sfn ../../bin/$$script $(VENV)/lib/tract_estimator/$$script; done
 	touch $@
 
+# mypyc type-checks and compiles the listed modules into one group (C code under build/native);
+# a failed build removes every extension module, so the package is never half compiled.
+$(COMPILED_MANIFEST): $(COMPILED_SOURCES) tract_estimator/compiled.py tools/build_native.py \
+		$(REQUIREMENTS_STAMP)
+	$(VENV_PYTHON) tools/build_native.py
+
+.PHONY: native-off
+native-off: $(REQUIREMENTS_STAMP)
+	$(VENV_PYTHON) tools/build_native.py --remove
+
 demo: setup
 	@mkdir -p out
 	@echo 'Replaying $(DEMO_BAG) through the tract_estimator node process over DDS' \
@@ -130,6 +147,8 @@ test: setup lint typecheck pytest
 
 clean:
 	rm -rf build out
+	find tract_estimator -name '*.so' -delete
+	rm -f $(COMPILED_MANIFEST)
 
 distclean: clean
 	rm -rf $(VENV)
