@@ -56,6 +56,10 @@ COMPILED_MODULES: tuple[str, ...] = (
     'tract_estimator.core.observer',
     'tract_estimator.core.pitch',
     'tract_estimator.core.slip',
+    'tract_estimator.messages.cdr',
+    'tract_estimator.messages.outputs',
+    'tract_estimator.replay.conversions',
+    'tract_estimator.replay.offline',
     'tract_estimator.runtime.estimator',
     'tract_estimator.runtime.outputs',
 )

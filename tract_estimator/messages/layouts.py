@@ -75,6 +75,14 @@ class MessageLayout:
     type_name: str
     fields: tuple[FieldLayout, ...]
 
+    def __hash__(self) -> int:
+        """The type name's hash (equal layouts have equal names).
+
+        Layouts key the codecs' struct caches on every message; hashing every field each time
+        cost more than the packing.
+        """
+        return hash(self.type_name)
+
 
 _F = Primitive.FLOAT64
 _WHEEL_FIELDS = tuple(FieldLayout(name, _F) for name in
