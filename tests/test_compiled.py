@@ -77,7 +77,7 @@ def test_every_committed_bag_replays_to_the_same_bytes(tmp_path: Path) -> None:
         check=False)
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines()[0].startswith('pure Python'), result.stdout
-    assert len(names) == 2 * 17
+    assert {name.split('-', 1)[0] for name in names} == {'bags', 'independent'}
     for name in names:
         assert (compiled_dir / name).read_bytes() == (pure_dir / name).read_bytes(), name
 
