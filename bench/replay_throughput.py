@@ -13,6 +13,7 @@ one replaying a one-minute bag (each child reports its own ``VmHWM``).
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -23,6 +24,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from bench.table import Row, checked
+from tract_estimator.compiled import PURE_PYTHON_ENV, build_status
 from tract_estimator.config.params_file import load_params
 from tract_estimator.replay import replay_offline
 
@@ -44,6 +46,9 @@ class Throughput:
         duration_s: Span of the bag's log times [s].
         replay_s: Best wall time of ``replay_offline`` [s].
         decode_s: Best wall time of iterating and decoding with ``mcap_ros2`` [s].
+        pure_replay_s: Best wall time of the replay on the Python source, in a child process
+            (``TRACT_ESTIMATOR_PURE_PYTHON=1``; NaN when not measured) [s].
+        build: What this process's replay ran on (``tract_estimator.compiled``).
     """
 
     label: str
@@ -51,6 +56,8 @@ class Throughput:
     duration_s: float
     replay_s: float
     decode_s: float
+    pure_replay_s: float
+    build: str
 
 
 def decode_only(bag: Path) -> int:
@@ -65,7 +72,7 @@ def decode_only(bag: Path) -> int:
 
 def measure(label: str, bag: Path, params_path: Path, out: Path, *,
             repeat: int = 3) -> Throughput:
-    """Best-of-``repeat`` replay and decode-only times of ``bag``."""
+    """Best-of-``repeat`` replay and decode-only times of ``bag``, and the pure-Python replay's."""
     params = load_params(params_path)
     replay_s = decode_s = float('inf')
     messages, duration_s = 0, 0.0
@@ -81,8 +88,10 @@ def measure(label: str, bag: Path, params_path: Path, out: Path, *,
             raise RuntimeError(f'{bag}: replay copied {summary.copied_messages} of '
                                f'{messages} messages')
     out.unlink(missing_ok=True)
+    pure = replay_in_child(bag, params_path, out, pure_python=True, repeat=repeat)
     return Throughput(label=label, messages=messages, duration_s=duration_s,
-                      replay_s=replay_s, decode_s=decode_s)
+                      replay_s=replay_s, decode_s=decode_s, pure_replay_s=pure.wall_s,
+                      build=build_status())
 
 
 def throughput_rows(result: Throughput) -> list[Row]:
@@ -98,6 +107,8 @@ def throughput_rows(result: Throughput) -> list[Row]:
                 f'{result.duration_s:.1f} s of bag in {result.replay_s:.3f} s', real_time,
                 target=f'>= {REAL_TIME_TARGET:g}x',
                 test=lambda ratio: ratio >= REAL_TIME_TARGET),
+        Row(f'replay: {result.label}, Python source [s]', f'{result.pure_replay_s:.3f}',
+            f'{result.replay_s:.3f} ({result.build})', result.pure_replay_s / result.replay_s),
     ]
 
 
@@ -118,14 +129,19 @@ class PeakMemory:
     wall_s: float
 
 
-def replay_in_child(bag: Path, params_path: Path, out: Path) -> PeakMemory:
+def replay_in_child(bag: Path, params_path: Path, out: Path, *, pure_python: bool = False,
+                    repeat: int = 1) -> PeakMemory:
     """Replay ``bag`` in a fresh interpreter; the peak RSS it reports of itself.
 
     Not ``wait4``'s ``ru_maxrss``: on Linux that also counts the parent's pages at the fork.
+    ``pure_python`` runs the Python source instead of the compiled build; the wall time is the
+    best of ``repeat`` replays.
     """
+    env = {**os.environ, PURE_PYTHON_ENV: '1'} if pure_python else None
     process = subprocess.Popen(
-        [sys.executable, '-m', 'bench.replay_child', str(bag), str(params_path), str(out)],
-        stdout=subprocess.PIPE, text=True, cwd=Path(__file__).resolve().parent.parent)
+        [sys.executable, '-m', 'bench.replay_child', str(bag), str(params_path), str(out),
+         str(repeat)],
+        stdout=subprocess.PIPE, text=True, cwd=Path(__file__).resolve().parent.parent, env=env)
     assert process.stdout is not None
     report = process.stdout.read()
     process.wait()
