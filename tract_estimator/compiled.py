@@ -57,6 +57,7 @@ COMPILED_MODULES: tuple[str, ...] = (
     'tract_estimator.core.pitch',
     'tract_estimator.core.slip',
     'tract_estimator.messages.cdr',
+    'tract_estimator.messages.layouts',
     'tract_estimator.messages.outputs',
     'tract_estimator.replay.conversions',
     'tract_estimator.replay.offline',

@@ -19,6 +19,7 @@ as one bag.
 
 from __future__ import annotations
 
+import functools
 import heapq
 import io
 import logging
@@ -73,10 +74,12 @@ class OfferedQos(StrEnum):
     """Reliable, the estimator's outputs."""
 
 
+@functools.cache
 def offered_qos_yaml(qos: OfferedQos) -> str:
     """The ``offered_qos_profiles`` channel metadata rosbag2 Jazzy writes for one publisher.
 
-    Discovery reports neither history nor depth, so rosbag2 records ``unknown`` and 0.
+    Discovery reports neither history nor depth, so rosbag2 records ``unknown`` and 0. Cached:
+    the YAML dump took ~0.7 ms, half the fixed cost of a short replay with four outputs.
     """
     profile = {
         'history': 'unknown',
