@@ -51,7 +51,10 @@ def output_name(bag: Path, mode: FrictionMode) -> str:
 
 
 def replay_all(out_dir: Path) -> list[str]:
-    """Replay every committed bag in every friction mode into ``out_dir``; the file names."""
+    """Replay every committed bag in every friction mode into ``out_dir``; the file names.
+
+    Each replay's summary goes beside its bag as the JSON text ``tract replay --json`` prints.
+    """
     names = []
     for bag, params_path in committed_bags():
         settings = load_settings(params_path)
@@ -59,8 +62,10 @@ def replay_all(out_dir: Path) -> list[str]:
             estimator = dataclasses.replace(
                 settings, friction=dataclasses.replace(settings.friction, mode=mode))
             name = output_name(bag, mode)
-            replay_offline(bag, load_params(params_path), out_dir / name,
-                           settings=ReplaySettings(estimator=estimator))
+            summary = replay_offline(bag, load_params(params_path), out_dir / name,
+                                     settings=ReplaySettings(estimator=estimator))
+            document = dict(summary.as_dict(), output=name)
+            (out_dir / name).with_suffix('.json').write_text(json.dumps(document, indent=2))
             names.append(name)
     return names
 

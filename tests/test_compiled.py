@@ -66,7 +66,7 @@ def test_a_build_of_other_sources_is_stale() -> None:
 
 @needs_compiled
 def test_every_committed_bag_replays_to_the_same_bytes(tmp_path: Path) -> None:
-    """Each committed bag, in both friction modes, gives the same output bag both ways."""
+    """Each committed bag, in both friction modes, gives the same output bag and summary."""
     compiled_dir, pure_dir = tmp_path / 'compiled', tmp_path / 'pure'
     compiled_dir.mkdir()
     pure_dir.mkdir()
@@ -80,6 +80,8 @@ def test_every_committed_bag_replays_to_the_same_bytes(tmp_path: Path) -> None:
     assert {name.split('-', 1)[0] for name in names} == {'bags', 'independent'}
     for name in names:
         assert (compiled_dir / name).read_bytes() == (pure_dir / name).read_bytes(), name
+        summary = Path(name).with_suffix('.json')
+        assert (compiled_dir / summary).read_text() == (pure_dir / summary).read_text(), name
 
 
 @pytest.fixture(scope='module')

@@ -7,12 +7,13 @@ signed: a reverse gear has a negative ratio, so a positive engine torque drives 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.params import DrivetrainParams, VehicleParams
 
-NEUTRAL = 0
-REVERSE = -1
+NEUTRAL: Final = 0
+REVERSE: Final = -1
 
 
 @dataclass(frozen=True, slots=True)

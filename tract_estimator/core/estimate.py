@@ -18,7 +18,7 @@ from tract_estimator.core.loads import WheelLoads, wheel_loads
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS, slip_ratios, vehicle_speed_mps
 
-STANDSTILL_SPEED_MPS = 0.05
+STANDSTILL_SPEED_MPS: Final = 0.05
 """Below this speed the direction of travel is taken from the gear, not the wheels."""
 
 

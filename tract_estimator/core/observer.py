@@ -43,9 +43,9 @@ from tract_estimator.core.model import VehicleModel
 
 WheelQuad = tuple[float, float, float, float]
 
-HELD_SPEED_TOLERANCE = 0.01
+HELD_SPEED_TOLERANCE: Final = 0.01
 """Relative speed difference below which a limited-slip axle's wheels count as held together."""
-_HELD_SPEED_FLOOR_RADPS = 0.1
+_HELD_SPEED_FLOOR_RADPS: Final = 0.1
 
 
 @dataclass(slots=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
+from typing import Final
 
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.core.ranges import (
@@ -25,7 +26,7 @@ CG_SHARE_OF_WHEELBASE = (0.05, 0.95)
 each axle carries at least 5 % of the weight at rest (a car 40-60 %, an unladen truck 30 % on
 the rear)."""
 
-MAX_FRICTION_COEFFICIENT = ROAD_RANGES['friction_coefficient'].high
+MAX_FRICTION_COEFFICIENT: Final = ROAD_RANGES['friction_coefficient'].high
 """Upper bound accepted for a peak tire-road friction coefficient (racing slicks reach ~1.8)."""
 
 

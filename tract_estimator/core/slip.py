@@ -5,14 +5,14 @@ A wheel that already spins is seen here, not only predicted by the load model.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 from tract_estimator.core.params import Layout
 
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
-DEFAULT_SLIP_SPEED_FLOOR_MPS = 0.5
+DEFAULT_SLIP_SPEED_FLOOR_MPS: Final = 0.5
 """Below this speed the slip denominator is held constant, so slip stays finite at launch."""
 
 

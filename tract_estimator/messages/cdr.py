@@ -29,12 +29,12 @@ from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
 from tract_estimator.messages.stamps import stamp_fields
 from tract_estimator.messages.topics import ENGINE_TORQUE_TYPE, GEAR_STATE_TYPE, WHEEL_SPEEDS_TYPE
 
-ENCAPSULATION_LE = b'\x00\x01\x00\x00'
+ENCAPSULATION_LE: Final = b'\x00\x01\x00\x00'
 """CDR encapsulation header: little-endian plain CDR."""
-_NS_PER_S = 1_000_000_000
-_HEADER_FIXED_SIZE = 12
+_NS_PER_S: Final = 1_000_000_000
+_HEADER_FIXED_SIZE: Final = 12
 """``int32 sec``, ``uint32 nanosec`` and the frame id's ``uint32`` length [bytes]."""
-_HEAD = struct.Struct('<4siII')
+_HEAD: Final = struct.Struct('<4siII')
 
 Value = float | int | bool
 """One primitive value of a message."""

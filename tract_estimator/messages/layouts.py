@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Final
 
 from tract_estimator.messages.message_types import StampedMessage, TimeLike
 from tract_estimator.messages.stamps import stamp_from_fields
@@ -44,7 +45,7 @@ class Primitive(StrEnum):
         return 8 if self is Primitive.FLOAT64 else 1
 
 
-_STRUCT_CODES = {Primitive.FLOAT64: 'd', Primitive.INT8: 'b', Primitive.UINT8: 'B',
+_STRUCT_CODES: Final = {Primitive.FLOAT64: 'd', Primitive.INT8: 'b', Primitive.UINT8: 'B',
                  Primitive.BOOL: '?'}
 
 
@@ -84,11 +85,11 @@ class MessageLayout:
         return hash(self.type_name)
 
 
-_F = Primitive.FLOAT64
-_WHEEL_FIELDS = tuple(FieldLayout(name, _F) for name in
+_F: Final = Primitive.FLOAT64
+_WHEEL_FIELDS: Final = tuple(FieldLayout(name, _F) for name in
                       ('front_left', 'front_right', 'rear_left', 'rear_right'))
 
-LAYOUTS: dict[str, MessageLayout] = {layout.type_name: layout for layout in (
+LAYOUTS: Final[dict[str, MessageLayout]] = {layout.type_name: layout for layout in (
     MessageLayout(ENGINE_TORQUE_TYPE, (FieldLayout('torque_nm', _F),)),
     MessageLayout(GEAR_STATE_TYPE, (FieldLayout('gear', Primitive.INT8),)),
     MessageLayout(WHEEL_SPEEDS_TYPE, _WHEEL_FIELDS),

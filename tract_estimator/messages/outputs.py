@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Final
 
 from tract_estimator.core.friction import FrictionSource
 from tract_estimator.messages.cdr import Value, encode
@@ -27,7 +27,7 @@ from tract_estimator.messages.topics import (
 )
 from tract_estimator.runtime.outputs import OutputRecord, Status
 
-WHEEL_NAMES = ('front_left', 'front_right', 'rear_left', 'rear_right')
+WHEEL_NAMES: Final = ('front_left', 'front_right', 'rear_left', 'rear_right')
 """Wheel order of every per-wheel value (as :data:`tract_estimator.core.loads.WHEEL_NAMES`)."""
 
 
@@ -101,26 +101,28 @@ def _scalar(name: str) -> OutputField:
     return OutputField(name, name, None, (name,))
 
 
-TORQUE_CAP = OutputTopic('torque_cap', TORQUE_CAP_TYPE, (
+TORQUE_CAP: Final = OutputTopic('torque_cap', TORQUE_CAP_TYPE, (
     OutputField('max_torque_nm', 'torque_cap_nm', None, ('max_torque_nm',)),
     OutputField('active', 'cap_active', None, ('active',)),
 ), record_columns=('engine_torque_nm', 'gear'))
-TRACTION_STATE = OutputTopic('traction_state', TRACTION_STATE_TYPE, (
+TRACTION_STATE: Final = OutputTopic('traction_state', TRACTION_STATE_TYPE, (
     _scalar('drive_force_n'), _scalar('traction_limit_n'), _scalar('margin'),
     _scalar('speed_mps'), _scalar('accel_mps2'), _scalar('friction_coefficient'),
     OutputField('slip_ratio', 'slip_ratio', None,
                 tuple(f'slip_ratio_{wheel}' for wheel in WHEEL_NAMES)),
     _scalar('status'),
 ))
-WHEEL_LOADS = OutputTopic('wheel_loads', WHEEL_LOADS_TYPE, _wheel_fields('wheel_loads_n', 'n'))
-FRICTION_ESTIMATE = OutputTopic('friction_estimate', FRICTION_ESTIMATE_TYPE, (
+WHEEL_LOADS: Final = OutputTopic('wheel_loads', WHEEL_LOADS_TYPE,
+                                 _wheel_fields('wheel_loads_n', 'n'))
+FRICTION_ESTIMATE: Final = OutputTopic('friction_estimate', FRICTION_ESTIMATE_TYPE, (
     _scalar('friction_coefficient'), _scalar('friction_std'),
     OutputField('lower_bound', 'friction_lower_bound', None, ('lower_bound',)),
     OutputField('utilization', 'friction_utilization', None, ('utilization',)),
     OutputField('source', 'friction_source', None, ('source',)),
 ))
 
-OUTPUTS: tuple[OutputTopic, ...] = (TORQUE_CAP, TRACTION_STATE, WHEEL_LOADS, FRICTION_ESTIMATE)
+OUTPUTS: Final[tuple[OutputTopic, ...]] = (TORQUE_CAP, TRACTION_STATE, WHEEL_LOADS,
+                                           FRICTION_ESTIMATE)
 """Every output topic, in the order the node publishes them (the cap first: it is what a
 torque controller waits for)."""
 
@@ -155,7 +157,7 @@ def encode_outputs(record: OutputRecord, frame_id: str) -> dict[str, bytes]:
             for output in OUTPUTS}
 
 
-_CONVERTERS: dict[str, Callable[[Value], Any]] = {
+_CONVERTERS: Final[dict[str, Callable[[Value], Any]]] = {
     'status': lambda value: Status(int(value)),
     'cap_active': bool,
     'friction_source': lambda value: FrictionSource(int(value)),

@@ -25,6 +25,7 @@ import os
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Final
 
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import BagChannel, BagMessage, BagReader, BagWriter, OfferedQos
@@ -56,7 +57,7 @@ from tract_estimator.runtime import (
     InputName,
 )
 
-PROGRESS_EVERY = 2000
+PROGRESS_EVERY: Final = 2000
 """Messages between progress callbacks."""
 
 
@@ -122,7 +123,11 @@ class BagCopier:
                  should_stop: Callable[[], bool] | None = None) -> Iterator[BagMessage]:
         """Each message, once it is copied; stops early when ``should_stop`` returns True."""
         total = self._reader.message_count or 0
-        channels, writer = self._channels, self._writer
+        writer = self._writer
+        # The writer's channel id per channel object (-1: a replaced topic). The reader hands out
+        # one BagChannel per channel and keeps it for as long as it is open, so its identity is
+        # a far cheaper key per message than its five fields, the schema bytes among them.
+        targets: dict[int, int] = {}
         for index, message in enumerate(self._reader.messages()):
             if should_stop is not None and should_stop():
                 self.interrupted = True
@@ -130,15 +135,24 @@ class BagCopier:
             if progress is not None and total and index % PROGRESS_EVERY == 0:
                 progress(index / total)
             channel = message.channel
-            if channel.topic in self._replaced:
-                continue
-            channel_id = channels.get(channel.key)
+            channel_id = targets.get(id(channel))
             if channel_id is None:
-                channel_id = channels[channel.key] = writer.add_channel(channel)
+                channel_id = targets[id(channel)] = self._target(channel)
+            if channel_id < 0:
+                continue
             writer.write(channel_id, message.log_time_ns, message.data,
                          publish_time_ns=message.publish_time_ns)
             self.copied += 1
             yield message
+
+    def _target(self, channel: BagChannel) -> int:
+        """The writer's id of ``channel`` (added now if it is new), -1 for a replaced topic."""
+        if channel.topic in self._replaced:
+            return -1
+        channel_id = self._channels.get(channel.key)
+        if channel_id is None:
+            channel_id = self._channels[channel.key] = self._writer.add_channel(channel)
+        return channel_id
 
 
 def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
@@ -192,13 +206,19 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
             output_ids = {relative: writer.add_topic(topic, OUTPUTS_TYPES[relative],
                                                      qos=OfferedQos.RELIABLE)
                           for relative, topic in outputs.items()}
+            # Per channel object, as in BagCopier: the input it carries (None if none), its
+            # fixed layout (None if not ours), whether it is a truth topic.
+            routes: dict[int, tuple[InputName | None, MessageLayout | None, bool]] = {}
             for message in copier.messages(progress=progress, should_stop=should_stop):
                 channel = message.channel
                 log_time = message.log_time_ns
-                summary.copied_messages += 1
-                name = inputs.get(channel.topic)
+                route = routes.get(id(channel))
+                if route is None:
+                    route = routes[id(channel)] = (inputs.get(channel.topic),
+                                                   layouts.get(channel.key),
+                                                   channel.topic in truth.relative)
+                name, layout, is_truth = route
                 if name is not None:
-                    layout = layouts.get(channel.key)
                     decoded = None if layout is None else input_from_cdr(
                         name, layout, message.data, log_time)
                     if decoded is None:
@@ -216,8 +236,9 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
                     summary.add_output(record)
                     if log is not None:
                         log.add_output(log_time, record)
-                elif channel.topic in truth.relative:
-                    truth.take(message, layouts.get(channel.key), summary, log)
+                elif is_truth:
+                    truth.take(message, layout, summary, log)
+            summary.copied_messages = copier.copied
         if progress is not None and not copier.interrupted:
             progress(1.0)
     return summary.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
@@ -272,5 +293,5 @@ class TruthReader:
         return stamp, values
 
 
-OUTPUTS_TYPES = {output.topic: output.type_name for output in OUTPUTS}
+OUTPUTS_TYPES: Final = {output.topic: output.type_name for output in OUTPUTS}
 """Message type of each output topic."""
