@@ -47,7 +47,7 @@ from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT, check_range
 
 WheelQuad = tuple[float, float, float, float]
 
-MIN_FRICTION_COEFFICIENT = 0.02
+MIN_FRICTION_COEFFICIENT: Final = 0.02
 """Lowest estimate the online estimator publishes: below glare ice (~0.05)."""
 
 
@@ -143,7 +143,7 @@ class FrictionSettings:
         return found
 
 
-SETTING_RANGES: tuple[tuple[str, float, float], ...] = (
+SETTING_RANGES: Final[tuple[tuple[str, float, float], ...]] = (
     ('time_constant_s', 0.001, 1.0),
     ('identification_time_constant_s', 0.0001, 1.0),
     ('lower_bound_time_constant_s', 0.001, 5.0),
@@ -271,7 +271,7 @@ class WheelTrack:
         self.best_slip = best_slip
 
 
-_IDLE = WheelTrack()
+_IDLE: Final = WheelTrack()
 
 
 @dataclass(slots=True)
@@ -338,34 +338,34 @@ def _lowpass(previous: float, value: float, alpha: float) -> float:
     return previous + alpha * (value - previous)
 
 
-PEAK_RISE = 0.002
+PEAK_RISE: Final = 0.002
 """Relative rise of the force ratio above its run-up's largest that counts as still rising."""
-PEAK_DROP = 0.02
+PEAK_DROP: Final = 0.02
 """Relative fall of the force ratio below an episode's largest that shows the stable side."""
-STABLE_SLIP_FALL = 0.002
+STABLE_SLIP_FALL: Final = 0.002
 """Fall of the slip below its recent average that, with the ratio falling too, shows the
 stable side."""
-SETTLE_JUMP = 0.25
+SETTLE_JUMP: Final = 0.25
 """How much higher than the settle's lowest its highest ratio may be and still count: above
 it, the highest straddled the old road."""
 
 
-NOISE_TIME_S = 0.5
+NOISE_TIME_S: Final = 0.5
 """Time constant of the noise estimates [s]."""
-NOISE_K = 3.0
+NOISE_K: Final = 3.0
 """Standard deviations of noise a trend must exceed to count."""
-NOISE_TARGET = 0.02
+NOISE_TARGET: Final = 0.02
 """Relative noise the identification filter of the force ratio is slowed down to, at most."""
-NOISE_FLOOR = 0.005
+NOISE_FLOOR: Final = 0.005
 """Force-ratio noise the identification filter is never asked to go below."""
-MIN_PEAK_RATIO = 0.02
+MIN_PEAK_RATIO: Final = 0.02
 """Force ratio below which a tire passes too little force to be past its peak (glare ice is
 about 0.05): a rolling wheel's noise is no spin."""
 
 
-SLIP_NOISE_SEED = 1e-8
+SLIP_NOISE_SEED: Final = 1e-8
 """Variance a slip's noise estimate may grow from in one sample, from nothing."""
-RATIO_NOISE_SEED = 1e-8
+RATIO_NOISE_SEED: Final = 1e-8
 """Variance a force ratio's noise estimate may grow from in one sample, from nothing."""
 
 
