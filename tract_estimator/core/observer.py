@@ -83,8 +83,8 @@ class ObserverState:
 
     def driven_force_n(self, driven: tuple[bool, bool, bool, bool]) -> float:
         """Sum of the filtered ground forces of the ``driven`` wheels [N]."""
-        return math.fsum(force for force, flag in zip(self.forces_n, driven, strict=True)
-                         if flag)
+        forces = self.forces_n
+        return math.fsum([forces[wheel] for wheel in range(4) if driven[wheel]])
 
 
 def _axle_torques(torque_nm: float, differential_bias: float, omega_left: float,

@@ -38,9 +38,11 @@ def slip_ratios(wheel_speeds_radps: tuple[float, float, float, float], tire_radi
                 ) -> tuple[float, float, float, float]:
     """Slip ratio of each wheel, in front_left, front_right, rear_left, rear_right order."""
     denominator = max(abs(speed_mps), speed_floor_mps)
-    fl, fr, rl, rr = ((speed * tire_radius_m - speed_mps) / denominator
-                      for speed in wheel_speeds_radps)
-    return (fl, fr, rl, rr)
+    fl, fr, rl, rr = wheel_speeds_radps
+    return ((fl * tire_radius_m - speed_mps) / denominator,
+            (fr * tire_radius_m - speed_mps) / denominator,
+            (rl * tire_radius_m - speed_mps) / denominator,
+            (rr * tire_radius_m - speed_mps) / denominator)
 
 
 def drive_slip(slip_ratio: Sequence[float], driven_wheels: Sequence[bool],
