@@ -16,6 +16,7 @@ from pathlib import Path
 
 from bench import core_cost, fleet_scale, node_latency, replay_throughput, synthetic
 from bench.table import Row, format_table
+from tract_estimator.compiled import build_status
 
 SECTIONS = ('core', 'replay', 'memory', 'fleet', 'node')
 ROOT = Path(__file__).resolve().parent.parent
@@ -103,7 +104,7 @@ def machine_line() -> str:
 
     rmw = get_rmw_implementation_identifier()
     return (f'{model}; {os.cpu_count()} cores; Python {platform.python_version()}; '
-            f'rclpy {rclpy_version}; {rmw}')
+            f'rclpy {rclpy_version}; {rmw}; build: {build_status()}')
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -7,9 +7,11 @@ this process does not run the compiled build (``make setup NATIVE=0``, another i
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
+import pickle
 import subprocess
 import sys
 from collections.abc import Iterator
@@ -22,6 +24,14 @@ from hypothesis import strategies as st
 
 from tests.compiled_check import REPO, replay_all, run_stream
 from tract_estimator import compiled
+from tract_estimator.bag.mcap_bag import BagReader
+from tract_estimator.config.params_file import load_params
+from tract_estimator.core.model import VehicleModel
+from tract_estimator.messages.layouts import LAYOUTS
+from tract_estimator.messages.outputs import OUTPUTS
+from tract_estimator.replay.conversions import fixed_layout, input_from_cdr
+from tract_estimator.replay.offline import ReplaySettings, feed
+from tract_estimator.runtime import Estimator, EstimatorOutput, EstimatorSettings, InputName
 
 STATUS = compiled.build_status()
 needs_compiled = pytest.mark.skipif(not STATUS.startswith('mypyc'),
@@ -52,6 +62,41 @@ def test_pure_python_switch_loads_every_module_from_source() -> None:
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines() == [
         'True', f'pure Python ({compiled.PURE_PYTHON_ENV}=1)']
+
+
+def _objects_of_a_run() -> list[object]:
+    """Settings, records and states as a wheelspin leaves them: every kind the modules make."""
+    bag = REPO / 'bags' / 'rwd_wet_open.mcap'
+    params = load_params(REPO / 'bags' / 'gillespie_rwd_wet.yaml')
+    estimator = Estimator(params)
+    output: EstimatorOutput | None = None
+    with BagReader(bag) as reader:
+        layouts = {channel.key: fixed_layout(channel) for channel in reader.channels}
+        for message in reader.messages(['/engine_torque', '/gear', '/wheel_speeds']):
+            layout = layouts[message.channel.key]
+            assert layout is not None
+            decoded = input_from_cdr(InputName(message.channel.topic[1:]), layout, message.data,
+                                     message.log_time_ns)
+            assert decoded is not None
+            output = feed(estimator, decoded)
+            if output is not None and estimator.friction.past_peak:
+                break
+    assert output is not None and decoded is not None and estimator.friction.past_peak
+    model = VehicleModel.from_params(params)
+    return [decoded, decoded.sample, output, output.record, output.estimate,
+            output.estimate.limit, estimator.friction, estimator.friction.wheels[2],
+            EstimatorSettings(), ReplaySettings(), model, model.gear(1), model.rear,
+            *LAYOUTS.values(), *OUTPUTS]
+
+
+@pytest.mark.parametrize('copier', [pickle.dumps, copy.copy, copy.deepcopy])
+def test_records_and_settings_pickle_and_copy(copier: Any) -> None:
+    """Pickle (for worker processes), copy and deepcopy give equal objects, in either build."""
+    for original in _objects_of_a_run():
+        made = copier(original)
+        again = pickle.loads(made) if isinstance(made, bytes) else made
+        assert type(again) is type(original)
+        assert again == original, type(original).__name__
 
 
 @needs_compiled

@@ -22,7 +22,9 @@ lowest first (:data:`LAYERS`), with what each may import beside the layers below
 
 A package not listed fails :func:`test_every_package_has_a_layer`: put it where it belongs,
 with a line above saying why. The top-level ``tract_estimator`` module (the version) may be
-imported by all and imports nothing of its own.
+imported by all and imports nothing of its own but :data:`TOP_LEVEL_MODULES`, which every
+layer may import and which import nothing of the package: ``compiled`` decides at package
+import whether the mypyc build runs, and its ``register_pickling`` ends each compiled module.
 """
 
 from __future__ import annotations
@@ -55,6 +57,13 @@ SIBLING_IMPORTS: dict[tuple[str, str], tuple[str, ...]] = {
     ('player', 'ros'): ('tract_estimator.ros.qos', 'tract_estimator.ros.conversions'),
 }
 """Imports allowed within a layer: (importer, imported) -> the modules it may import."""
+
+SUBMODULES = frozenset(path.stem for path in PACKAGE.iterdir()
+                       if path.suffix == '.py' or (path / '__init__.py').exists())
+"""The modules and subpackages directly in the package (``from tract_estimator import x``)."""
+
+TOP_LEVEL_MODULES = frozenset({'compiled'})
+"""Modules beside the package's ``__init__``, below every layer (see the module's notes)."""
 
 ROS_FREE = ('core', 'runtime', 'config', 'messages', 'bag', 'can')
 """Packages that must work without ROS installed: no import of a ROS package anywhere."""
@@ -96,6 +105,10 @@ def _imports(path: Path) -> list[tuple[int, str]]:
             if name.startswith('tract_estimator.') and name.count('.') == 1:
                 # `from tract_estimator.ros import qos` imports tract_estimator.ros.qos.
                 found += [(node.lineno, f'{name}.{alias.name}') for alias in node.names]
+            elif name == 'tract_estimator':
+                # `from tract_estimator import compiled` imports a module, `__version__` not.
+                found += [(node.lineno, f'{name}.{alias.name}' if alias.name in SUBMODULES
+                           else name) for alias in node.names]
             else:
                 found.append((node.lineno, name))
     return found
@@ -121,6 +134,11 @@ def layering_violations(paths: list[Path]) -> list[str]:
                 continue
             imported = _package_of(name)
             where = f'{path.relative_to(ROOT)}:{line} imports {name}'
+            if importer in TOP_LEVEL_MODULES:
+                problems.append(f'{where}: {importer} imports nothing of the package')
+                continue
+            if imported in TOP_LEVEL_MODULES:
+                continue
             if importer is None:
                 problems.append(f'{where}: the top-level module imports no subpackage')
                 continue
@@ -174,6 +192,8 @@ def test_the_ros_free_layers_import_no_ros_package() -> None:
     ('player/x.py', 'from tract_estimator.ros.node import main\n', 'ros and player are siblings'),
     ('prototype/x.py', 'from ..replay import live\n', 'replay and prototype are siblings'),
     ('bag/x.py', 'from ..cli.main import main\n', 'cli is a layer above bag'),
+    ('__init__.py', 'from tract_estimator import core\n', 'top-level module imports no'),
+    ('compiled.py', 'from tract_estimator.core import params\n', 'compiled imports nothing'),
 ])
 def test_a_wrong_import_is_found(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, module: str,
                                  source: str, complaint: str) -> None:

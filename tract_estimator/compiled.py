@@ -17,12 +17,19 @@ fields: mypyc compiles the methods a class spells out, while a dataclass's gener
 ``__init__`` stays interpreted (about 0.4 us per frozen instance against 30 ns compiled).
 ``Final`` keeps them immutable to mypy, as ``frozen=True`` did at run time.
 
+Native classes have no ``__dict__`` and cannot be made without their ``__init__`` arguments,
+so pickle's and copy's default reduction fails for them; :func:`register_pickling`, called at
+the end of each compiled module, reduces its dataclasses to ``(class, field values)`` in
+either build (settings, records and states can be sent to worker processes).
+
 Compiled and interpreted builds give the same bytes (the same IEEE doubles and libm calls);
 ``tests/test_compiled.py`` replays every committed bag with both and compares the output bags.
 """
 
 from __future__ import annotations
 
+import copyreg
+import dataclasses
 import hashlib
 import importlib
 import importlib.abc
@@ -31,9 +38,10 @@ import importlib.util
 import json
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 PURE_PYTHON_ENV = 'TRACT_ESTIMATOR_PURE_PYTHON'
 """Environment variable: ``1`` imports the compiled modules from their Python source."""
@@ -171,3 +179,26 @@ def build_status() -> str:
     if compiled:
         return f'mixed ({compiled} of {len(loaded)} modules compiled)'
     return f'pure Python ({_reason or "no extension modules for this interpreter"})'
+
+
+def _reduce_dataclass(instance: Any) -> tuple[type, tuple[Any, ...]]:
+    """``(class, field values)``: the instance is rebuilt by its ``__init__``."""
+    return type(instance), tuple(getattr(instance, field.name)
+                                 for field in dataclasses.fields(instance))
+
+
+def register_pickling(namespace: Mapping[str, object]) -> list[type]:
+    """Let pickle and copy rebuild the dataclasses a module defines; the classes registered.
+
+    Call it as ``register_pickling(globals())`` at the end of a compiled module. Only
+    dataclasses whose fields are all ``__init__`` arguments can be rebuilt so (not the
+    ``Estimator``, whose state fields are not); the others are left as they are.
+    """
+    registered = []
+    for value in namespace.values():
+        if (isinstance(value, type) and value.__module__ == namespace.get('__name__')
+                and dataclasses.is_dataclass(value)
+                and all(field.init for field in dataclasses.fields(value))):
+            copyreg.pickle(value, _reduce_dataclass)
+            registered.append(value)
+    return registered

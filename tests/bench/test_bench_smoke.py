@@ -10,9 +10,12 @@ from bench.table import COLUMNS, Row, format_table
 
 EXPECTED_ROWS = (
     'core: evaluate, one scalar update [us]',
-    'core: Estimator.on_wheel_speeds [us]',
+    'core: Estimator per wheel-speed sample (rwd_wet_open, friction online) [us]',
+    'core: the same on the Python source [us]',
     'replay: shifts_all_gears.mcap (sim, truth) [msg/s]',
     'replay: shifts_all_gears.mcap (sim, truth), real-time factor',
+    'replay: shifts_all_gears.mcap (sim, truth), Python source [s]',
+    'replay: synthetic',
     'replay: synthetic',
     'replay: synthetic',
     'memory: peak RSS',
@@ -41,7 +44,7 @@ def test_quick_run_prints_one_table(tmp_path: Path, ros_env: dict[str, str]) -> 
                             text=True, timeout=90, check=False)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
-    assert 'cores; Python 3.11' in lines[0]
+    assert 'cores; Python 3.11' in lines[0] and '; build: ' in lines[0]
     table = [line for line in lines if line.startswith('|')]
     header = [cell.strip() for cell in table[0].strip('|').split('|')]
     assert tuple(header) == COLUMNS

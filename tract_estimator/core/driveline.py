@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.params import DrivetrainParams, VehicleParams
 
@@ -137,3 +138,6 @@ def engine_torque_for_force_nm(force_n: float, gear: GearModel, tire_radius_m: f
     wheel = tire_radius_m * (force_n + gear.rotating_mass_kg * accel_mps2)
     driving = wheel / (gear.overall_ratio * gear.efficiency)
     return driving if driving >= 0.0 else wheel * gear.efficiency / gear.overall_ratio
+
+
+register_pickling(globals())

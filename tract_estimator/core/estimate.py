@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.cap import torque_cap_nm, traction_margin
 from tract_estimator.core.drive import accel_mps2, drive_force_n
 from tract_estimator.core.driveline import GearModel
@@ -190,3 +191,6 @@ def evaluate(model: VehicleModel, *, engine_torque_nm: float, gear: int,
         loads=wheel_loads(model, transmitted, direction=travel, speed_mps=magnitude),
         slip_ratio=state.slip_ratio,
     )
+
+
+register_pickling(globals())

@@ -43,6 +43,7 @@ from dataclasses import dataclass, replace
 from enum import IntEnum, StrEnum
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT, check_range
 
 WheelQuad = tuple[float, float, float, float]
@@ -595,3 +596,6 @@ def with_prior(state: FrictionState, prior: float, settings: FrictionSettings) -
     if state.source is FrictionSource.PRIOR:
         return replace(state, friction_coefficient=prior, friction_std=settings.prior_std)
     return state
+
+
+register_pickling(globals())

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.model import AxleModel, VehicleModel
 from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT
@@ -156,3 +157,6 @@ def traction_limit(model: VehicleModel, *, friction_coefficient: float | None = 
                                                                                     direction)
     return TractionLimit(force_n=direction * best, direction=direction,
                          friction_coefficient=mu, limited_by=limited_by, reason=reason)
+
+
+register_pickling(globals())

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.model import VehicleModel
 
 WHEEL_NAMES = ('front_left', 'front_right', 'rear_left', 'rear_right')
@@ -91,3 +92,6 @@ def wheel_loads(model: VehicleModel, drive_force_n: float, *, direction: int = 1
         rear_left_n=0.5 * rear_axle + rear_shift,
         rear_right_n=0.5 * rear_axle - rear_shift,
     )
+
+
+register_pickling(globals())

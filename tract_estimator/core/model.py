@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.driveline import (
     NEUTRAL,
     REVERSE,
@@ -192,3 +193,6 @@ class VehicleModel:
         drag = direction * self.drag_n_per_mps2 * speed_mps * speed_mps
         return (-self.pitch_slope * self.road_load_n(direction, speed_mps)
                 + self.weight_grade_n + drag)
+
+
+register_pickling(globals())

@@ -38,6 +38,7 @@ import math
 from dataclasses import dataclass
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.driveline import GearModel, wheel_torque_nm
 from tract_estimator.core.model import VehicleModel
 
@@ -189,3 +190,6 @@ def observe(model: VehicleModel, state: ObserverState | None, *, stamp_ns: int,
                 old[2] + alpha * (raw[2] - old[2]), old[3] + alpha * (raw[3] - old[3]))
     return ObserverState(stamp_ns=stamp_ns, wheel_speeds_radps=wheel_speeds_radps,
                          raw_forces_n=raw, forces_n=filtered, dt_s=dt, primed=True)
+
+
+register_pickling(globals())

@@ -22,6 +22,8 @@ import math
 from dataclasses import dataclass
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
+
 
 @dataclass(slots=True)
 class PitchState:
@@ -72,3 +74,6 @@ def pitch_step(state: PitchState, target_force_n: float, dt_s: float, *, frequen
     rate = decay * (rate * cos - (omega * omega * offset + zeta * omega * rate) / damped * sin)
     return PitchState(mode_n=mode, rate_n_per_s=rate,
                       force_n=mode + 2.0 * zeta / omega * rate)
+
+
+register_pickling(globals())

@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
 from tract_estimator.messages.stamps import stamp_fields
 from tract_estimator.messages.topics import ENGINE_TORQUE_TYPE, GEAR_STATE_TYPE, WHEEL_SPEEDS_TYPE
@@ -167,3 +168,6 @@ def encode_wheel_quad(stamp_ns: int, frame_id: str,
     rear_right.
     """
     return encode(LAYOUTS[WHEEL_SPEEDS_TYPE], stamp_ns, frame_id, values)
+
+
+register_pickling(globals())

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.messages.message_types import StampedMessage, TimeLike
 from tract_estimator.messages.stamps import stamp_from_fields
 from tract_estimator.messages.topics import (
@@ -147,3 +148,6 @@ def header_stamp_ns(message: StampedMessage) -> int:
     """
     stamp = message.header.stamp
     return stamp_from_fields(int(stamp.sec), int(stamp.nanosec))
+
+
+register_pickling(globals())

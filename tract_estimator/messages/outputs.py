@@ -16,6 +16,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.friction import FrictionSource
 from tract_estimator.messages.cdr import Value, encode
 from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
@@ -196,3 +197,6 @@ def record_from_values(values: Mapping[str, Sequence[Value]], *, stamp_ns: int,
             position += width
     attributes.update((name, tuple(quad)) for name, quad in wheels.items())
     return OutputRecord(**attributes)
+
+
+register_pickling(globals())

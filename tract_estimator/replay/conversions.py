@@ -16,6 +16,7 @@ from typing import Any, Final
 
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import MESSAGE_ENCODING, SCHEMA_ENCODING, BagChannel
+from tract_estimator.compiled import register_pickling
 from tract_estimator.messages.cdr import Value, decode
 from tract_estimator.messages.definitions import message_definition
 from tract_estimator.messages.errors import MessageDefinitionError
@@ -135,3 +136,6 @@ def input_from_cdr(name: InputName, layout: MessageLayout, data: bytes,
         return None
     return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=header.frame_id,
                         sample=sample_from_values(name, stamp, values))
+
+
+register_pickling(globals())

@@ -30,6 +30,7 @@ from typing import Final
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import BagChannel, BagMessage, BagReader, BagWriter, OfferedQos
 from tract_estimator.bag.output import OutputSet, check_output
+from tract_estimator.compiled import register_pickling
 from tract_estimator.config.inputs import InputsConfig
 from tract_estimator.core.params import TractionParams
 from tract_estimator.messages.cdr import Value, decode
@@ -295,3 +296,6 @@ class TruthReader:
 
 OUTPUTS_TYPES: Final = {output.topic: output.type_name for output in OUTPUTS}
 """Message type of each output topic."""
+
+
+register_pickling(globals())

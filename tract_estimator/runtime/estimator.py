@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.driveline import unknown_gear_message
 from tract_estimator.core.estimate import Estimate, Kinematics, evaluate, kinematics
 from tract_estimator.core.friction import (
@@ -521,3 +522,6 @@ class Estimator:
             friction_utilization=utilization,
             friction_source=friction.source if online else FrictionSource.PRIOR)
         return EstimatorOutput(record=record, reasons=reasons, estimate=estimate)
+
+
+register_pickling(globals())

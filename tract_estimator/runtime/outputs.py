@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Final
 
+from tract_estimator.compiled import register_pickling
 from tract_estimator.core.friction import FrictionSource
 
 WheelQuad = tuple[float, float, float, float]
@@ -101,3 +102,6 @@ class OutputRecord:
         self.friction_lower_bound = friction_lower_bound
         self.friction_utilization = friction_utilization
         self.friction_source = friction_source
+
+
+register_pickling(globals())
