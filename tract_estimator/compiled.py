@@ -70,7 +70,9 @@ COMPILED_MODULES: tuple[str, ...] = (
     'tract_estimator.replay.conversions',
     'tract_estimator.replay.offline',
     'tract_estimator.runtime.estimator',
+    'tract_estimator.runtime.finite',
     'tract_estimator.runtime.outputs',
+    'tract_estimator.runtime.timing',
 )
 """What mypyc compiles: the per-sample path of the estimator and of offline replay."""
 

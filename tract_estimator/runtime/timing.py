@@ -14,8 +14,11 @@ after it has a negative age and never times out. Two rules keep that from hiding
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
-_NS_PER_S = 1e9
+from tract_estimator.compiled import register_pickling
+
+_NS_PER_S: Final = 1e9
 
 
 def tolerance_ns(max_future_s: float) -> int:
@@ -62,3 +65,6 @@ class StampClock:
         back_s = (newest_ns - stamp_ns) / _NS_PER_S
         self.last_jump = f'wheel_speeds stamps went back {back_s:.3f} s'
         return f'the {self.last_jump}'
+
+
+register_pickling(globals())
