@@ -173,7 +173,7 @@ def input_streams(draw: st.DrawFn) -> dict[str, Any]:
     gear = draw(st.sampled_from([1, 1, 2, 3, 0, -1]))
     driven = draw(st.sampled_from([(False, False, True, True), (True, True, False, False),
                                    (True, True, True, True)]))
-    stamp = draw(st.integers(0, 10**12))
+    stamp = draw(st.integers(10**10, 10**12))  # stepping back stays a valid ROS Time
     inputs: list[list[Any]] = [['torque', stamp, torque], ['gear', stamp, gear]]
     for tick in range(ticks):
         fault = draw(st.sampled_from(['none'] * 12 + [
