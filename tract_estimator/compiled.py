@@ -53,6 +53,10 @@ GROUP_NAME = 'tract_estimator.compiled'
 """mypyc's group: the shared library is ``tract_estimator/compiled__mypyc.*.so``."""
 
 COMPILED_MODULES: tuple[str, ...] = (
+    'tract_estimator.bag.mcap_bag',
+    'tract_estimator.bag.mcap_format',
+    'tract_estimator.bag.mcap_reader',
+    'tract_estimator.bag.mcap_writer',
     'tract_estimator.core.cap',
     'tract_estimator.core.drive',
     'tract_estimator.core.driveline',
@@ -74,7 +78,8 @@ COMPILED_MODULES: tuple[str, ...] = (
     'tract_estimator.runtime.outputs',
     'tract_estimator.runtime.timing',
 )
-"""What mypyc compiles: the per-sample path of the estimator and of offline replay."""
+"""What mypyc compiles: the per-sample path of the estimator and of offline replay (the MCAP
+reader and writer included)."""
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 

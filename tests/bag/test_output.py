@@ -5,12 +5,12 @@ from __future__ import annotations
 import errno
 import os
 from pathlib import Path
+from typing import IO, Any
 
 import pytest
 
 from tract_estimator.bag.errors import OutputError
 from tract_estimator.bag.mcap_bag import BagWriter, OfferedQos
-from tract_estimator.bag.mcap_writer import McapWriter
 from tract_estimator.bag.output import AtomicOutput, OutputSet, atomic_output, check_output
 from tract_estimator.messages.cdr import encode_engine_torque
 
@@ -52,15 +52,38 @@ def test_disk_full_in_the_block_is_one_output_error(tmp_path: Path) -> None:
     assert _names(tmp_path) == []
 
 
+class _FillsUp:
+    """A file that takes the first write (the MCAP header), then is full."""
+
+    def __init__(self, file: IO[bytes]) -> None:
+        self._file, self._writes = file, 0
+
+    def write(self, data: bytes) -> int:
+        self._writes += 1
+        if self._writes > 1:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return self._file.write(data)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._file, name)
+
+
 def test_disk_full_at_finish_of_a_bag(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """ENOSPC while the writer finishes the file: one OutputError, no file, the old one kept."""
+    """ENOSPC while the writer finishes the file: one OutputError, no file, the old one kept.
+
+    A small bag's records stay in the open chunk until the writer finishes, so the disk that
+    fills after the header fails exactly there. (The writer is an extension module in the
+    compiled build, so its methods cannot be replaced; the file it writes to can.)
+    """
     target = tmp_path / 'out.mcap'
     target.write_bytes(b'old result')
+    real_open = Path.open
 
-    def full(self: McapWriter) -> None:
-        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    def opening(path: Path, mode: str = 'r', *args: Any, **kwargs: Any) -> Any:
+        file = real_open(path, mode, *args, **kwargs)
+        return _FillsUp(file) if 'w' in mode else file
 
-    monkeypatch.setattr(McapWriter, 'finish', full)
+    monkeypatch.setattr(Path, 'open', opening)
     with pytest.raises(OutputError, match='no space left') as caught, \
             BagWriter(target) as writer:
         channel = writer.add_topic('/engine_torque', TORQUE, qos=OfferedQos.SENSOR_DATA)

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any, Self
+from typing import IO, Any, Final, Self
 
 import yaml
 from mcap.records import Schema
@@ -47,6 +47,7 @@ from tract_estimator.bag.mcap_format import (
 from tract_estimator.bag.mcap_reader import McapFile
 from tract_estimator.bag.mcap_writer import McapWriter
 from tract_estimator.bag.output import AtomicOutput, OutputSet
+from tract_estimator.compiled import register_pickling
 from tract_estimator.messages.definitions import message_definition
 from tract_estimator.messages.errors import MessageDefinitionError
 
@@ -122,14 +123,23 @@ class BagChannel:
                 self.schema_data)
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class BagMessage:
     """One message as stored: its channel, times [ns] and CDR bytes."""
 
-    channel: BagChannel
-    log_time_ns: int
-    publish_time_ns: int
+    channel: Final[BagChannel]
+    log_time_ns: Final[int]
+    publish_time_ns: Final[int]
     data: bytes = field(repr=False)
+    """Not ``Final`` only because its ``field()`` keeps it out of the repr; never assigned."""
+
+    def __init__(self, channel: BagChannel, log_time_ns: int, publish_time_ns: int,
+                 data: bytes) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.channel = channel
+        self.log_time_ns = log_time_ns
+        self.publish_time_ns = publish_time_ns
+        self.data = data
 
 
 class BagWriter(McapWriter):
@@ -504,3 +514,6 @@ class MessageDecoder:
             raise BagError(f'{self.path}: topic {channel.topic}: message at log time '
                            f'{message.log_time_ns} ns does not decode as {channel.type_name}: '
                            f'{err or type(err).__name__}') from err
+
+
+register_pickling(globals())

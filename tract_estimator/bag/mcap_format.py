@@ -18,6 +18,8 @@ import struct
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+from tract_estimator.compiled import register_pickling
+
 MAGIC = b'\x89MCAP0\r\n'
 """The 8 bytes at the start and at the end of every MCAP file."""
 
@@ -479,3 +481,6 @@ def parse_attachment(fields: FieldReader) -> tuple[AttachmentRecord, int]:
     crc = fields.u32('crc')
     return AttachmentRecord(log_time=log_time, create_time=create_time, name=name,
                             media_type=media_type, data=data), crc
+
+
+register_pickling(globals())

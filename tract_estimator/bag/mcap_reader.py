@@ -59,6 +59,7 @@ from tract_estimator.bag.mcap_format import (
     parse_schema,
     parse_statistics,
 )
+from tract_estimator.compiled import register_pickling
 
 MAX_CHUNK_RECORDS_SIZE = 1 << 31
 """Largest uncompressed chunk accepted [bytes]: more is a corrupt size, not a chunk (2 GiB)."""
@@ -558,3 +559,6 @@ def _scan_record(result: ScanResult, opcode: int, content: bytes, position: int,
         if crc != 0 and zlib.crc32(content[:-4]) != crc:
             raise McapFormatError(f'{what}: attachment {attachment.name!r}: CRC mismatch')
         result.attachments.append(attachment)
+
+
+register_pickling(globals())
