@@ -32,7 +32,6 @@ import copyreg
 import dataclasses
 import hashlib
 import importlib
-import importlib.abc
 import importlib.machinery
 import importlib.util
 import json
@@ -126,8 +125,12 @@ def stale_modules(manifest: dict[str, str]) -> list[str]:
     return stale
 
 
-class _SourceFinder(importlib.abc.MetaPathFinder):
-    """Finds the listed modules as their ``.py`` source, never as an extension module."""
+class _SourceFinder:
+    """Finds the listed modules as their ``.py`` source, never as an extension module.
+
+    A meta path finder (``importlib.abc.MetaPathFinder`` by protocol: importing that module
+    would add ~8 ms to every start of the package).
+    """
 
     def __init__(self, modules: Sequence[str]) -> None:
         self._modules = frozenset(modules)
