@@ -108,7 +108,7 @@ def stages(bag: Path, params_path: Path, out_dir: Path) -> dict[str, float]:
                     writer.write(output_ids[relative], log_time, data)
 
     def summarise() -> None:
-        summary = SummaryAccumulator(compare_truth=True)
+        summary = SummaryAccumulator.for_params(params, compare_truth=True)
         for message in inputs:
             summary.add_input(message)
         for message, output in outputs:
