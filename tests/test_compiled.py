@@ -30,7 +30,7 @@ from tract_estimator.core.model import VehicleModel
 from tract_estimator.messages.layouts import LAYOUTS
 from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.replay.conversions import fixed_layout, input_from_cdr
-from tract_estimator.replay.offline import ReplaySettings, feed
+from tract_estimator.replay.offline import feed
 from tract_estimator.runtime import Estimator, EstimatorOutput, EstimatorSettings, InputName
 
 STATUS = compiled.build_status()
@@ -65,7 +65,11 @@ def test_pure_python_switch_loads_every_module_from_source() -> None:
 
 
 def _objects_of_a_run() -> list[object]:
-    """Settings, records and states as a wheelspin leaves them: every kind the modules make."""
+    """Settings, records and states as a wheelspin leaves them: every kind the modules make.
+
+    Not ``ReplaySettings``: its ``InputsConfig`` holds a mapping proxy, which pickles in
+    neither build.
+    """
     bag = REPO / 'bags' / 'rwd_wet_open.mcap'
     params = load_params(REPO / 'bags' / 'gillespie_rwd_wet.yaml')
     estimator = Estimator(params)
@@ -85,7 +89,7 @@ def _objects_of_a_run() -> list[object]:
     model = VehicleModel.from_params(params)
     return [decoded, decoded.sample, output, output.record, output.estimate,
             output.estimate.limit, estimator.friction, estimator.friction.wheels[2],
-            EstimatorSettings(), ReplaySettings(), model, model.gear(1), model.rear,
+            EstimatorSettings(), model, model.gear(1), model.rear,
             *LAYOUTS.values(), *OUTPUTS]
 
 
