@@ -96,7 +96,8 @@ def test_the_console_scripts_install_stop_signals_before_importing_the_subsystem
                           check=True, timeout=60)
     ours, libraries = [*done.stdout.splitlines(), '', ''][:2]
     assert set(ours.split()) == {
-        'tract_estimator', 'tract_estimator.cli', 'tract_estimator.cli.entry_points',
+        'tract_estimator', 'tract_estimator.compiled', 'tract_estimator.cli',
+        'tract_estimator.cli.entry_points',
         'tract_estimator.cli.exit_status', 'tract_estimator.ros',
         'tract_estimator.ros.stop_signals'}
     assert libraries == ''
