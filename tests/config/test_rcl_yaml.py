@@ -133,6 +133,9 @@ def test_every_scalar_is_typed_as_rcl_types_it(tmp_path: Path, ros_domain_id: in
     ('flow mappings', b'{/**: {ros__parameters: {g: {a: 1.0, b: "x"}}}}\n'),
     ('comments and a document end', b'# c\n/**:  # c\n  ros__parameters:\n    a: 1.0 # c\n'
      b'...\n'),
+    ("':' in values: quoted in a flow list, plain in a block list and a block value",
+     b"/**:\n  ros__parameters:\n    a: ['1:1', \"78:0\"]\n    b:\n      - 1:1\n"
+     b'      - 78:0\n    c: http://x\n'),
 ])
 def test_file_structures_are_read_as_rcl_reads_them(tmp_path: Path, ros_domain_id: int,
                                                     case: str, data: bytes) -> None:
@@ -157,6 +160,10 @@ def test_file_structures_are_read_as_rcl_reads_them(tmp_path: Path, ros_domain_i
     ('UTF-16 without a byte-order mark', '/**:\n  ros__parameters:\n    a: 1.5\n'
      .encode('utf-16-le'), 'not readable as YAML text'),
     ('broken YAML', b'/**:\n  ros__parameters: {a: [1.0\n', 'not valid YAML at line'),
+    ("an unquoted ':' in a flow list", b'/**:\n  ros__parameters:\n    a: [1:1, 78:0]\n',
+     "1:1 at line 3: rcl cannot read an unquoted ':' inside [...] or {...}; quote it: '1:1'"),
+    ("an unquoted ':' in a flow mapping", b'/**:\n  ros__parameters:\n    g: {a: x:y}\n',
+     "a: x:y at line 3: rcl cannot read an unquoted ':'"),
 ])
 def test_what_rcl_refuses_is_refused_in_one_line(tmp_path: Path, ros_domain_id: int, case: str,
                                                  data: bytes, message: str) -> None:

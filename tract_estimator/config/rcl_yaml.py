@@ -191,6 +191,8 @@ class _Walker:
         # Each frame: the container being filled and, for a mapping, the key awaiting a value.
         self.frames: list[tuple[dict[str, object] | list[Value], str | None]] = []
         self.in_params = 0  # depth at which a ros__parameters block began (0: not inside)
+        self.flow = 0  # how many of the open containers are flow style, [...] or {...}
+        self.flow_frames: list[bool] = []  # per frame: opened in flow style
 
     def _value_allowed(self, event: yaml.Event) -> None:
         if not self.in_params:
@@ -205,6 +207,11 @@ class _Walker:
     def scalar(self, event: yaml.ScalarEvent) -> None:
         container, key = self.frames[-1]
         quoted = event.style in ("'", '"')
+        if self.flow and not event.style and ':' in event.value:  # plain: None or ''
+            # rcl's libyaml ends the scalar at the ':' in a flow collection and fails.
+            raise RclYamlError(f"{key or 'a sequence entry'}: {event.value} {_where(event)}: "
+                               "rcl cannot read an unquoted ':' inside [...] or {...}; quote "
+                               f"it: '{event.value}'")
         if isinstance(container, dict) and key is None:
             if not event.value:
                 raise RclYamlError(f'an empty key {_where(event)}')
@@ -232,6 +239,8 @@ class _Walker:
                 raise RclYamlError('expected a mapping of node names to ros__parameters, '
                                    f'found a sequence {_where(event)}')
             self.frames.append((self.root, None))  # every document fills the same root
+            self.flow_frames.append(bool(getattr(event, 'flow_style', False)))
+            self.flow += self.flow_frames[-1]
             return
         parent, key = self.frames[-1]
         if isinstance(parent, list):
@@ -250,9 +259,12 @@ class _Walker:
                 self.in_params = len(self.frames) + 1
         self.frames[-1] = (parent, None)
         self.frames.append((container, None))
+        self.flow_frames.append(bool(getattr(event, 'flow_style', False)))
+        self.flow += self.flow_frames[-1]
 
     def end(self) -> None:
         self.frames.pop()
+        self.flow -= self.flow_frames.pop()
         if self.in_params and len(self.frames) < self.in_params:
             self.in_params = 0
 
