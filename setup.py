@@ -33,7 +33,7 @@ setup(
         'console_scripts': [
             'tract = tract_estimator.cli.entry_points:tract',
             'tract_estimator_node = tract_estimator.cli.entry_points:tract_estimator_node',
-            'tract_can_bridge = tract_estimator.ros.can_bridge:main',
+            'tract_can_bridge = tract_estimator.cli.entry_points:tract_can_bridge',
         ],
     },
 )

@@ -9,6 +9,8 @@ process or machine.
 from __future__ import annotations
 
 import math
+import signal
+import subprocess
 import threading
 import time
 from collections.abc import Callable
@@ -184,3 +186,27 @@ def assert_close(actual: float, expected: float, tolerance: float = 1e-6) -> Non
         return
     assert math.isclose(actual, expected, rel_tol=tolerance, abs_tol=tolerance), (
         f'{actual!r} != {expected!r}')
+
+
+def caught_signals(pid: int) -> int:
+    """The SigCgt mask of a process: which signals it has handlers for (Linux /proc)."""
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('SigCgt:'):
+            return int(line.split()[1], 16)
+    return 0
+
+
+def wait_for_stop_handlers(process: subprocess.Popen[str], timeout_s: float) -> None:
+    """Wait until ``process`` catches SIGTERM: Python does not, only the package's stop handler.
+
+    Returns early if the process ended or has no /proc entry; the caller checks the outcome.
+    """
+    bit = 1 << (signal.SIGTERM - 1)
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and process.poll() is None:
+        try:
+            if caught_signals(process.pid) & bit:
+                return
+        except FileNotFoundError:
+            return
+        time.sleep(0.001)

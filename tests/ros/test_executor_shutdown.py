@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 from rclpy import executors
 
-from tract_estimator.ros import node as node_module
+from tract_estimator.ros.executors import make_executor
 
 
 def _interrupted(self: Any, *args: object, **kwargs: object) -> None:
@@ -44,4 +44,4 @@ def test_a_half_built_executor_is_collected_without_a_traceback(
     '_sigint_gc'" when collected. rclpy's own class still does (the control), the node's not.
     """
     assert _collect_half_built(rclpy_class, monkeypatch), 'rclpy fixed: drop the workaround'
-    assert _collect_half_built(lambda: node_module._make_executor(kind), monkeypatch) == []
+    assert _collect_half_built(lambda: make_executor(kind), monkeypatch) == []

@@ -21,7 +21,7 @@ from tract_estimator.config.params_file import load_params
 from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.model import VehicleModel
 
-from .harness import REPO_ROOT, RWD_CONFIG, Ros, assert_close
+from .harness import REPO_ROOT, RWD_CONFIG, Ros, assert_close, wait_for_stop_handlers
 
 PROCESS_TIMEOUT_S = 20.0
 
@@ -215,27 +215,6 @@ def test_an_empty_gear_list_is_named_not_a_traceback(tmp_path: Path, ros_domain_
     assert 'Traceback' not in output and 'Uninitialized' not in output
 
 
-def _caught_signals(pid: int) -> int:
-    """The SigCgt mask of a process: which signals it has handlers for."""
-    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
-        if line.startswith('SigCgt:'):
-            return int(line.split()[1], 16)
-    return 0
-
-
-def _wait_for_our_handlers(process: subprocess.Popen[str]) -> None:
-    """Wait until the process catches SIGTERM: Python does not, only our stop handler does."""
-    bit = 1 << (signal.SIGTERM - 1)
-    deadline = time.monotonic() + PROCESS_TIMEOUT_S
-    while time.monotonic() < deadline and process.poll() is None:
-        try:
-            if _caught_signals(process.pid) & bit:
-                return
-        except FileNotFoundError:
-            return
-        time.sleep(0.001)
-
-
 @pytest.mark.skipif(not Path('/proc/self/status').exists(), reason='needs /proc')
 def test_stop_signals_at_random_early_times_exit_cleanly(ros_domain_id: int) -> None:
     """SIGINT and SIGTERM at random times of the start-up: exit 0, at most one line, no trace.
@@ -253,7 +232,7 @@ def test_stop_signals_at_random_early_times_exit_cleanly(ros_domain_id: int) -> 
         delay_s = chooser.uniform(0.0, 0.8)
         process = subprocess.Popen(command, env=_environment(ros_domain_id), cwd=REPO_ROOT,
                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        _wait_for_our_handlers(process)
+        wait_for_stop_handlers(process, PROCESS_TIMEOUT_S)
         time.sleep(delay_s)
         process.send_signal(stop)
         try:

@@ -1,4 +1,4 @@
-"""The console scripts ``tract`` and ``tract_estimator_node``: stop signals first, then imports.
+"""The console scripts (``tract``, ``tract_estimator_node``, ``tract_can_bridge``): signals first.
 
 Each installs the stop-signal handling (:mod:`tract_estimator.ros.stop_signals`) before importing
 the program, whose imports (rclpy, the messages, numpy) take most of a second: a SIGINT or
@@ -23,5 +23,13 @@ def tract_estimator_node() -> int:
     """Run the estimator node with the process arguments; return its exit code."""
     stop_signals.install('tract_estimator_node', 0)
     from tract_estimator.ros.node import main
+
+    return main()
+
+
+def tract_can_bridge() -> int:
+    """Run the CAN bridge node with the process arguments; return its exit code."""
+    stop_signals.install('tract_can_bridge', 0)
+    from tract_estimator.ros.can_bridge import main
 
     return main()

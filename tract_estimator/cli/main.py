@@ -76,10 +76,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return node_main(['tract node', *arguments[1:]])
     if arguments[:1] == ['can-bridge']:
+        stop_signals.rename('tract can-bridge', 0)
         from tract_estimator.ros.can_bridge import main as bridge_main
 
-        # The bridge handles SIGINT and SIGTERM itself, as when run as tract_can_bridge.
-        stop_signals.release()
         return bridge_main(['tract_can_bridge', *arguments[1:]])
     parser = build_parser()
     stop_signals.running()

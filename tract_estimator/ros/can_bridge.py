@@ -14,6 +14,11 @@ each followed by ``--ros-args ...``; ``docs/inputs.md`` describes it.
 
 from __future__ import annotations
 
+if __name__ == '__main__':  # python -m tract_estimator.ros.can_bridge: stop signals first
+    from tract_estimator.ros import stop_signals as _early_stop_signals
+
+    _early_stop_signals.install('tract_can_bridge', 0)
+
 import argparse
 import copy
 import os
@@ -37,7 +42,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -46,7 +51,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from rclpy.utilities import ok, remove_ros_args, try_shutdown
+from rclpy.utilities import ok, remove_ros_args
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
@@ -60,7 +65,9 @@ from tract_estimator.can import (
 )
 from tract_estimator.can.database import one_line
 from tract_estimator.core.errors import ParameterError
+from tract_estimator.ros import stop_signals
 from tract_estimator.ros.can_bridge_diagnostics import BridgeDiagnostics, BridgeSnapshot
+from tract_estimator.ros.executors import make_executor, shutdown_context
 from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
 
@@ -403,6 +410,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     prog = os.path.basename(arguments[0]) if arguments else ''
     if not prog or prog.endswith('.py'):  # python -m tract_estimator.ros.can_bridge
         prog = NODE_NAME
+    stop_signals.running()
+    try:
+        return _run(prog, arguments)
+    except KeyboardInterrupt:  # a stop signal before the bridge was spinning
+        received = stop_signals.received()
+        print(f'{prog}: stopped by {received.name if received else "SIGINT"} while starting',
+              file=sys.stderr)
+        shutdown_context()
+        return 0
+
+
+def _run(prog: str, arguments: list[str]) -> int:
     try:
         non_ros = remove_ros_args(arguments)
         argparse.ArgumentParser(
@@ -421,12 +440,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         node = CanBridgeNode()
     except BridgeConfigurationError as err:
         rclpy.logging.get_logger(NODE_NAME).error(str(err))
-        try_shutdown()
+        shutdown_context()
         return 1
     except (KeyboardInterrupt, ExternalShutdownException):  # stopped while starting up
-        try_shutdown()
+        shutdown_context()
         return 0
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     executor.add_node(node)
     try:
         executor.spin()
@@ -441,7 +460,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         node.stop_reading()
         executor.shutdown()
         node.destroy_node()
-        try_shutdown()
+        shutdown_context()
     return 0
 
 

@@ -42,13 +42,9 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.executors import (
-    ExternalShutdownException,
-    MultiThreadedExecutor,
-    SingleThreadedExecutor,
-)
+from rclpy.executors import ExternalShutdownException
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from rclpy.utilities import ok, remove_ros_args, try_shutdown
+from rclpy.utilities import ok, remove_ros_args
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
@@ -68,6 +64,7 @@ from tract_estimator.ros.conversions import (
     wheel_speed_sample,
 )
 from tract_estimator.ros.diagnostics import TractionDiagnostics
+from tract_estimator.ros.executors import EXECUTOR_KINDS, make_executor, shutdown_context
 from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.ros.parameters import (
     EXAMPLE_VEHICLE_HINT,
@@ -87,7 +84,6 @@ from tract_estimator.runtime import Estimator, EstimatorOutput, InputName
 
 if TYPE_CHECKING:
     from rclpy.context import Context
-    from rclpy.executors import Executor
     from rclpy.parameter import Parameter
 
 NODE_NAME = 'tract_estimator'
@@ -408,28 +404,10 @@ def parameter_source(arguments: Sequence[str]) -> str:
     return ' and '.join(parts)
 
 
-EXECUTORS = ('single', 'multi')
+EXECUTORS = EXECUTOR_KINDS
 """Executors ``--executor`` offers; ``single`` is the default. rclpy 7.1's experimental
 EventsExecutor is left out: across processes it neither delivered outputs nor stopped on SIGINT
 within 20 s here (and it busy-waits and ignores sim time)."""
-
-
-class _SingleThreadedExecutor(SingleThreadedExecutor):
-    # rclpy 7.1.6's Executor.__del__ reads self._sigint_gc, which __init__ sets last: an executor
-    # whose construction a stop signal interrupts (KeyboardInterrupt) or a context shut down
-    # under it (RCLError) prints "Exception ignored in: Executor.__del__" with a traceback when
-    # it is collected. The class default lets such a half-built executor go silently.
-    _sigint_gc = None  # type: ignore[assignment]  # rclpy's shutdown() sets None too
-
-
-class _MultiThreadedExecutor(MultiThreadedExecutor):
-    _sigint_gc = None  # type: ignore[assignment]  # as for _SingleThreadedExecutor
-
-
-def _make_executor(kind: str) -> Executor:
-    if kind == 'multi':
-        return _MultiThreadedExecutor()
-    return _SingleThreadedExecutor()
 
 
 def _usage_epilog() -> str:
@@ -501,7 +479,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         received = stop_signals.received()
         print(f'{prog}: stopped by {received.name if received else "SIGINT"} while starting',
               file=sys.stderr)
-        try_shutdown()
+        shutdown_context()
         return 0
 
 
@@ -522,17 +500,17 @@ def _run(prog: str, arguments: list[str]) -> int:
                 if any(problem.split(': ', 1)[-1].startswith('missing (')
                        for problem in err.problems) else '')
         rclpy.logging.get_logger(NODE_NAME).error(f'{err}{hint}')
-        try_shutdown()
+        shutdown_context()
         return 1
     except ExternalShutdownException:  # stopped while starting up
-        try_shutdown()
+        shutdown_context()
         return 0
     except Exception:
         if ok():
             raise
-        try_shutdown()  # a stop signal shut the context down under the constructor
+        shutdown_context()  # a stop signal shut the context down under the constructor
         return 0
-    executor = _make_executor(options.executor)
+    executor = make_executor(options.executor)
     executor.add_node(node)
     try:
         executor.spin()
@@ -546,7 +524,7 @@ def _run(prog: str, arguments: list[str]) -> int:
     finally:
         executor.shutdown()
         node.destroy_node()
-        try_shutdown()
+        shutdown_context()
     return 0
 
 

@@ -74,15 +74,6 @@ def rename(prog: str, exit_code: int) -> None:
         _handler.prog, _handler.exit_code = prog, exit_code
 
 
-def release() -> None:
-    """Give SIGINT and SIGTERM back their defaults, for a program that handles them itself."""
-    global _handler
-    if _handler is not None and not _handler.running:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        _handler = None
-
-
 def running() -> None:
     """The program is past its imports: a stop signal now raises KeyboardInterrupt, once."""
     if _handler is not None:

@@ -1,0 +1,50 @@
+"""The executors the package's nodes spin in, and their context's shutdown, safe to interrupt.
+
+rclpy 7.1.6's ``Executor.__del__`` reads ``self._sigint_gc``, which ``__init__`` sets last: an
+executor whose construction a stop signal interrupts (KeyboardInterrupt) or a context shut down
+under it (RCLError) prints "Exception ignored in: Executor.__del__" with a traceback when it is
+collected. The class default here lets such a half-built executor go silently.
+
+rclpy's own signal handler shuts the default context down from its signal thread while the main
+thread handles the same signal: :func:`shutdown_context` is ``try_shutdown`` that accepts losing
+that race ("rcl_shutdown already called") instead of ending the process with a traceback.
+"""
+
+from __future__ import annotations
+
+from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.utilities import ok, try_shutdown
+
+__all__ = ['EXECUTOR_KINDS', 'make_executor', 'shutdown_context']
+
+EXECUTOR_KINDS = ('single', 'multi')
+"""The node's ``--executor`` choices: SingleThreadedExecutor (the default) or Multi."""
+
+
+class _SingleThreadedExecutor(SingleThreadedExecutor):
+    _sigint_gc = None  # type: ignore[assignment]  # rclpy's shutdown() sets None too
+
+
+class _MultiThreadedExecutor(MultiThreadedExecutor):
+    _sigint_gc = None  # type: ignore[assignment]  # as for _SingleThreadedExecutor
+
+
+def make_executor(kind: str = 'single') -> Executor:
+    """A new executor of ``kind`` (:data:`EXECUTOR_KINDS`) on the default context."""
+    if kind == 'multi':
+        return _MultiThreadedExecutor()
+    return _SingleThreadedExecutor()
+
+
+def shutdown_context() -> None:
+    """Shut the default context down unless it already is, whoever does it first.
+
+    Between ``try_shutdown``'s check and its ``rcl_shutdown``, rclpy's signal thread may shut
+    the context down itself; the RCLError that follows is re-raised only if the context is
+    still running afterwards (a real failure).
+    """
+    try:
+        try_shutdown()
+    except Exception:  # rclpy raises its RCLError, a private type, here
+        if ok():
+            raise
