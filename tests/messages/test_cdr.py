@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import math
+import struct
 from typing import Any
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
@@ -96,8 +99,10 @@ def test_decode_reads_back_what_encode_wrote(type_name: str, data: bytes,
     assert decoded[0].frame_id == frame_id
     assert decoded[0].stamp_ns == STAMP_NS
     assert decoded[1] == values
-    assert decode(layout, again + b'\x00') is None
     assert decode(layout, again[:-1]) is None
+    padded = again + b'\x00' * (-len(again) % 4)
+    assert decode(layout, padded) == decoded
+    assert decode(layout, padded + b'\x00') is None
 
 
 def test_padding_is_zero() -> None:
@@ -105,3 +110,97 @@ def test_padding_is_zero() -> None:
     data = encode_wheel_quad(0, '', (0.0,) * 4)
     assert data == b'\x00\x01\x00\x00' + b'\x00' * 8 + b'\x01\x00\x00\x00' + b'\x00' * 4 + (
         b'\x00' * 32)
+
+
+def _pad_to_4(data: bytes, filler: bytes = b'\x00') -> bytes:
+    return data + filler * (-len(data) % 4)
+
+
+@pytest.mark.parametrize('type_name', sorted(LAYOUTS))
+@pytest.mark.parametrize('frame_id', ['', 'b', 'abc', 'base_link'])
+def test_decode_reads_what_rclpy_serialises(type_name: str, frame_id: str) -> None:
+    """Rclpy's bytes (whatever its alignment padding holds) decode to rclpy's own values."""
+    serialization = pytest.importorskip('rclpy.serialization')
+    module = pytest.importorskip('tract_estimator_msgs.msg')
+    std_msgs = pytest.importorskip('std_msgs.msg')
+    builtin = pytest.importorskip('builtin_interfaces.msg')
+    message_type = getattr(module, type_name.rsplit('/', 1)[-1])
+    message = message_type(header=std_msgs.Header(
+        stamp=builtin.Time(sec=1_700_000_012, nanosec=345_678_901), frame_id=frame_id))
+    layout = LAYOUTS[type_name]
+    for field in layout.fields:  # distinct non-zero values, in each field's type
+        current = getattr(message, field.name)
+        if field.primitive.struct_code == 'd':
+            setattr(message, field.name, [0.25 * (index + 1) for index in range(field.count)]
+                    if field.count > 1 else -7.5)
+        elif field.primitive.struct_code == '?':
+            setattr(message, field.name, True)
+        else:
+            setattr(message, field.name, type(current)(3))
+    data = serialization.serialize_message(message)
+    for candidate in (data, _pad_to_4(data), _pad_to_4(data, b'\xa5')):
+        decoded = decode(layout, candidate)
+        assert decoded is not None, candidate.hex()
+        header, values = decoded
+        assert header.stamp_ns == STAMP_NS
+        assert header.frame_id == frame_id
+        again = serialization.deserialize_message(candidate, message_type)
+        expected = []
+        for field in layout.fields:
+            value = getattr(again, field.name)
+            expected.extend(value) if field.count > 1 else expected.append(value)
+        assert list(values) == expected
+
+
+@pytest.mark.parametrize('data', [
+    b'',
+    b'\x00\x01\x00\x00',
+    b'\x00\x00\x00\x00' + encode_wheel_quad(STAMP_NS, 'base', (1.0, 2.0, 3.0, 4.0))[4:],
+    b'\x00\x07\x00\x00' + encode_wheel_quad(STAMP_NS, 'base', (1.0, 2.0, 3.0, 4.0))[4:],
+    encode_wheel_quad(STAMP_NS, 'base', (1.0, 2.0, 3.0, 4.0)) + b'\x00\x00\x00\x00',
+    encode_wheel_quad(STAMP_NS, 'base', (1.0, 2.0, 3.0, 4.0)).replace(b'base', b'ba\x00e'),
+    encode_wheel_quad(STAMP_NS, 'base', (1.0, 2.0, 3.0, 4.0)).replace(b'base', b'ba\xffe'),
+    encode_wheel_quad(STAMP_NS, 'base', (1.0, 2.0, 3.0, 4.0)).replace(b'base\x00', b'bases'),
+], ids=['empty', 'header only', 'big-endian', 'XCDR2', 'four more bytes', 'NUL in frame id',
+        'not UTF-8', 'frame id without NUL'])
+def test_decode_leaves_other_bytes_to_a_general_decoder(data: bytes) -> None:
+    """Anything but our little-endian layout (and rmw's trailing padding) gives None."""
+    assert decode(LAYOUTS['tract_estimator_msgs/msg/WheelSpeeds'], data) is None
+
+
+def test_decode_takes_the_padding_the_options_announce() -> None:
+    """Encapsulation options 00 02 announce two bytes of trailing padding (XTypes 1.3)."""
+    layout = LAYOUTS['tract_estimator_msgs/msg/GearState']
+    data = encode_gear_state(STAMP_NS, 'base', 2)  # 22 bytes
+    announced = data[:3] + b'\x02' + data[4:] + b'\x00\x00'
+    decoded = decode(layout, announced)
+    assert decoded is not None
+    assert decoded[1] == (2,)
+    assert decode(layout, data[:3] + b'\x01' + data[4:] + b'\x00\x00') is None
+
+
+@settings(max_examples=300, deadline=None)
+@given(frame_id=st.text(max_size=12), values=st.tuples(*[st.floats(allow_nan=False)] * 4),
+       cut=st.integers(min_value=-8, max_value=8), flips=st.lists(
+           st.tuples(st.integers(min_value=0, max_value=80), st.integers(1, 255)), max_size=3))
+def test_decode_agrees_with_rclpy_or_declines(frame_id: str,
+                                             values: tuple[float, float, float, float],
+                                             cut: int, flips: list[tuple[int, int]]) -> None:
+    """On damaged WheelSpeeds bytes, decode gives None or exactly what rclpy reads."""
+    serialization = pytest.importorskip('rclpy.serialization')
+    module = pytest.importorskip('tract_estimator_msgs.msg')
+    data = bytearray(encode_wheel_quad(STAMP_NS, frame_id, values))
+    for position, mask in flips:
+        if position < len(data):
+            data[position] ^= mask
+    damaged = bytes(data[:cut] if cut < 0 else data + b'\x00' * cut)
+    decoded = decode(LAYOUTS['tract_estimator_msgs/msg/WheelSpeeds'], damaged)
+    if decoded is None:
+        return
+    message = serialization.deserialize_message(damaged, module.WheelSpeeds)
+    header, fields = decoded
+    assert header.frame_id == message.header.frame_id
+    assert header.stamp_ns == message.header.stamp.sec * 10**9 + message.header.stamp.nanosec
+    assert [struct.pack('<d', value) for value in fields] == [
+        struct.pack('<d', value) for value in (message.front_left, message.front_right,
+                                                message.rear_left, message.rear_right)]

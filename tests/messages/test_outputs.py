@@ -10,10 +10,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from tract_estimator.core.friction import FrictionSource
-from tract_estimator.messages.cdr import decode
+from tract_estimator.messages.cdr import decode, encode
 from tract_estimator.messages.layouts import LAYOUTS, Primitive, layout_of
 from tract_estimator.messages.outputs import (
     OUTPUTS,
+    OutputEncoder,
     encode_outputs,
     message_columns,
     record_from_values,
@@ -72,6 +73,33 @@ def test_truth_tables_share_the_outputs_columns() -> None:
 
 _finite = st.floats(allow_nan=False, width=64)
 _quads = st.tuples(_finite, _finite, _finite, _finite)
+_any_float = st.floats(width=64)
+_any_quads = st.tuples(_any_float, _any_float, _any_float, _any_float)
+
+
+@given(loads=_any_quads, slip=_any_quads, scalars=st.lists(_any_float, min_size=11,
+                                                           max_size=11),
+       status=st.sampled_from(list(Status)), active=st.booleans(),
+       source=st.sampled_from(list(FrictionSource)),
+       stamp=st.integers(min_value=0, max_value=2**31 * 10**9 - 1),
+       frames=st.lists(st.text(max_size=12), min_size=1, max_size=3))
+def test_encoder_writes_each_topics_values(loads: tuple[float, float, float, float],
+                                           slip: tuple[float, float, float, float],
+                                           scalars: list[float], status: Status, active: bool,
+                                           source: FrictionSource, stamp: int,
+                                           frames: list[str]) -> None:
+    """OutputEncoder gives the bytes of encode() on each topic's values(), frame after frame."""
+    record = OutputRecord(
+        stamp_ns=stamp, status=status, wheel_loads_n=loads, drive_force_n=scalars[0],
+        traction_limit_n=scalars[1], margin=scalars[2], speed_mps=scalars[3],
+        accel_mps2=scalars[4], friction_coefficient=scalars[5], slip_ratio=slip,
+        torque_cap_nm=scalars[6], cap_active=active, engine_torque_nm=12.0, gear=2,
+        friction_std=scalars[7], friction_lower_bound=scalars[8],
+        friction_utilization=scalars[9], friction_source=source)
+    encoder = OutputEncoder()
+    for frame in frames:
+        assert encoder.encode(record, frame) == [
+            encode(output.layout, stamp, frame, output.values(record)) for output in OUTPUTS]
 
 
 @given(loads=_quads, slip=_quads, scalars=st.lists(_finite, min_size=7, max_size=7),

@@ -1,11 +1,13 @@
 """CDR encoding and decoding of the package's messages, without rclpy, byte for byte as rmw.
 
 Little-endian CDR with the 4-byte encapsulation header ``00 01 00 00``; each primitive aligned
-to its size counted from the end of that header; padding bytes are zero, so the same values
-always give the same bytes. Every message of ``tract_estimator_msgs`` is a header followed by
-fixed-size fields (:mod:`tract_estimator.messages.layouts`), so one precompiled struct per type
-and frame id encodes it whole, and :func:`decode` reads exactly that layout back. Messages of
-any other shape (another writer's schema) are left to ``mcap_ros2``.
+to its size counted from the end of that header; padding bytes are written as zero, so the
+same values always give the same bytes. Every message of ``tract_estimator_msgs`` is a header
+followed by fixed-size fields (:mod:`tract_estimator.messages.layouts`), so one precompiled
+struct per type and frame id encodes it whole (:class:`LayoutCodec`), and :func:`decode` reads
+exactly that layout back, whatever the padding holds and with the trailing padding rmw adds.
+Messages of any other shape (another writer's schema or encapsulation) are left to a general
+decoder: ``mcap_ros2`` offline, rclpy's ``deserialize_message`` in the node.
 
 Values are flat tuples in layout order, a fixed-size array contributing each element: a
 ``TractionState`` is ``(drive_force_n, traction_limit_n, margin, speed_mps, accel_mps2,
@@ -36,6 +38,7 @@ _NS_PER_S: Final = 1_000_000_000
 _HEADER_FIXED_SIZE: Final = 12
 """``int32 sec``, ``uint32 nanosec`` and the frame id's ``uint32`` length [bytes]."""
 _HEAD: Final = struct.Struct('<4siII')
+_HEAD_SIZE: Final = _HEAD.size
 
 Value = float | int | bool
 """One primitive value of a message."""
@@ -105,6 +108,108 @@ def split_stamp(stamp_ns: int) -> tuple[int, int]:
     return divmod(stamp_ns, _NS_PER_S)
 
 
+_CACHE_SIZE: Final = 64
+"""Frame ids (encoding) and frame id lengths (decoding) one :class:`LayoutCodec` keeps
+precompiled structs for; a stream of ever new ones empties the cache rather than grow it."""
+
+
+class LayoutCodec:
+    """The encoder and decoder of one layout, with its structs precompiled per frame id.
+
+    :func:`encode` and :func:`decode` use one of these per layout; the node keeps one per
+    input and output so that a message costs a dictionary lookup and one ``struct`` call.
+
+    Args:
+        layout: The message type.
+    """
+
+    def __init__(self, layout: MessageLayout) -> None:
+        """No struct is compiled before the first message that needs it."""
+        self.layout = layout
+        self._packers: dict[str, tuple[struct.Struct, bytes, int]] = {}
+        self._bodies: dict[int, tuple[struct.Struct, int, int]] = {}
+
+    def encode(self, stamp_ns: int, frame_id: str, values: Sequence[Value], *,
+               check_stamp: bool = True) -> bytes:
+        """One message: header from ``stamp_ns`` [ns] and ``frame_id``, then ``values``.
+
+        Args:
+            stamp_ns: Header stamp [ns].
+            frame_id: Header frame id.
+            values: The field values, flat, in layout order.
+            check_stamp: Refuse a stamp that is not a valid ROS Time. False writes
+                ``divmod(stamp_ns, 1e9)`` as rclpy's ``Time(sec, nanosec)`` would take it (a
+                stamp before 1970 has a negative ``sec``); one ``sec`` beyond int32 still
+                raises ``struct.error``.
+
+        Raises:
+            StampRangeError: ``check_stamp`` and ``stamp_ns`` is not a valid ROS Time.
+        """
+        entry = self._packers.get(frame_id)
+        if entry is None:
+            if len(self._packers) >= _CACHE_SIZE:
+                self._packers.clear()
+            packer, encoded = _message_struct(self.layout, frame_id)
+            entry = self._packers[frame_id] = (packer, encoded, len(encoded) + 1)
+        packer, encoded, size = entry
+        sec, nanosec = stamp_fields(stamp_ns) if check_stamp else divmod(stamp_ns, _NS_PER_S)
+        return packer.pack(ENCAPSULATION_LE, sec, nanosec, size, encoded, *values)
+
+    def decode_fields(self, data: bytes) -> tuple[int, str, tuple[Value, ...]] | None:
+        """Stamp [ns], frame id and flat field values of one message; None if not this layout.
+
+        Accepted: little-endian plain CDR (``00 01``) of exactly this layout, any content in
+        the alignment padding, and after the last field up to three bytes that pad the message
+        to a multiple of 4 (what rmw_fastrtps delivers), or as many as the encapsulation
+        options announce (XTypes 1.3, 7.6.3.1.2). None for anything else: another
+        encapsulation, a length that does not match, a frame id without its NUL, with a NUL
+        inside or not UTF-8, a stamp that is not a valid ROS Time, so that the caller can hand
+        such bytes to a general decoder (and keep its behaviour and its error message).
+        """
+        length = len(data)
+        if length < _HEAD_SIZE or data[0] != 0 or data[1] != 1 or data[2] != 0:
+            return None
+        _, sec, nanosec, size = _HEAD.unpack_from(data)
+        if sec < 0 or nanosec >= _NS_PER_S:
+            return None
+        body = self._bodies.get(size)
+        if body is None:
+            if size < 1 or _HEAD_SIZE + size > length:
+                return None
+            if len(self._bodies) >= _CACHE_SIZE:
+                self._bodies.clear()
+            body_struct, start = _body_struct(self.layout, size)
+            body = self._bodies[size] = (body_struct, start, start + body_struct.size)
+        unpacker, start, exact = body
+        padding = length - exact
+        options = data[3]
+        if not (padding == options if options else
+                padding == 0 or (0 < padding < 4 and length % 4 == 0)):
+            return None
+        frame_id_bytes = data[_HEAD_SIZE:start - 1]
+        if data[start - 1] != 0 or 0 in frame_id_bytes:
+            return None
+        try:
+            frame_id = frame_id_bytes.decode('utf-8')
+        except UnicodeDecodeError:
+            return None
+        return sec * _NS_PER_S + nanosec, frame_id, unpacker.unpack_from(data, start)
+
+    def decode(self, data: bytes) -> tuple[DecodedHeader, tuple[Value, ...]] | None:
+        """Header and flat field values of one message, or None (see :meth:`decode_fields`)."""
+        decoded = self.decode_fields(data)
+        if decoded is None:
+            return None
+        stamp_ns, frame_id, values = decoded
+        return DecodedHeader(stamp_ns=stamp_ns, frame_id=frame_id), values
+
+
+@functools.cache
+def codec(layout: MessageLayout) -> LayoutCodec:
+    """The shared :class:`LayoutCodec` of ``layout``."""
+    return LayoutCodec(layout)
+
+
 def encode(layout: MessageLayout, stamp_ns: int, frame_id: str,
            values: Sequence[Value]) -> bytes:
     """One message of ``layout``: header from ``stamp_ns`` [ns] and ``frame_id``, then values.
@@ -118,36 +223,18 @@ def encode(layout: MessageLayout, stamp_ns: int, frame_id: str,
     Raises:
         StampRangeError: ``stamp_ns`` is not a valid ROS Time (it is never wrapped).
     """
-    packer, encoded = _message_struct(layout, frame_id)
-    sec, nanosec = stamp_fields(stamp_ns)
-    return packer.pack(ENCAPSULATION_LE, sec, nanosec, len(encoded) + 1, encoded, *values)
+    return codec(layout).encode(stamp_ns, frame_id, values)
 
 
 def decode(layout: MessageLayout, data: bytes) -> tuple[DecodedHeader, tuple[Value, ...]] | None:
     """Header and flat field values of a message of ``layout``, or None.
 
-    Only the exact little-endian layout :func:`encode` writes is accepted: None for anything
-    else (another encapsulation, a length that does not match, a frame id without its NUL or
-    not UTF-8, a stamp that is not a valid ROS Time), so that the caller can hand such bytes
-    to a general decoder and keep its behaviour (and its error message).
+    Only the little-endian layout :func:`encode` writes is accepted, with any padding content
+    and the trailing padding rmw adds (:meth:`LayoutCodec.decode_fields`): None for anything
+    else (a stamp that is not a valid ROS Time included), so that the caller can hand such
+    bytes to a general decoder and keep its behaviour (and its error message).
     """
-    if len(data) < _HEAD.size:
-        return None
-    encapsulation, sec, nanosec, size = _HEAD.unpack_from(data)
-    if encapsulation != ENCAPSULATION_LE or size < 1 or sec < 0 or nanosec >= _NS_PER_S:
-        return None
-    end = _HEAD.size + size
-    if end > len(data) or data[end - 1] != 0:
-        return None
-    body, start = _body_struct(layout, size)
-    if len(data) != start + body.size:
-        return None
-    try:
-        frame_id = data[_HEAD.size:end - 1].decode('utf-8')
-    except UnicodeDecodeError:
-        return None
-    return (DecodedHeader(stamp_ns=sec * _NS_PER_S + nanosec, frame_id=frame_id),
-            body.unpack_from(data, start))
+    return codec(layout).decode(data)
 
 
 def encode_engine_torque(stamp_ns: int, frame_id: str, torque_nm: float) -> bytes:

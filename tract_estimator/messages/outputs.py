@@ -12,13 +12,14 @@ node's messages (:func:`record_from_values`), the node's rclpy messages
 
 from __future__ import annotations
 
+import operator
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
 from tract_estimator.compiled import register_pickling
 from tract_estimator.core.friction import FrictionSource
-from tract_estimator.messages.cdr import Value, encode
+from tract_estimator.messages.cdr import LayoutCodec, Value
 from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
 from tract_estimator.messages.topics import (
     FRICTION_ESTIMATE_TYPE,
@@ -148,14 +149,101 @@ def message_columns(type_name: str) -> tuple[str, ...]:
     return tuple(columns)
 
 
+_Part = Callable[[OutputRecord], tuple[Value, ...]]
+
+
+def _slice_of(getter: _Part, start: int, stop: int) -> _Part:
+    def elements(record: OutputRecord) -> tuple[Value, ...]:
+        return getter(record)[start:stop]
+    return elements
+
+
+def _parts(output: OutputTopic) -> tuple[_Part, ...]:
+    """Getters that give ``output``'s flat values in order when their tuples are joined.
+
+    Consecutive scalar fields become one ``attrgetter`` of several names, the elements of a
+    per-wheel attribute that follow each other one slice of it, an array field the attribute
+    itself: :meth:`OutputTopic.values` in a few C calls instead of a loop over the fields.
+    """
+    pieces: list[tuple[str, str, int, int]] = []  # kind, attribute, first index, last index
+    for field, layout_field in zip(output.fields, output.layout.fields, strict=True):
+        if field.index is not None:
+            previous = pieces[-1] if pieces else None
+            if (previous is not None and previous[:2] == ('slice', field.attribute)
+                    and previous[3] == field.index - 1):
+                pieces[-1] = ('slice', field.attribute, previous[2], field.index)
+            else:
+                pieces.append(('slice', field.attribute, field.index, field.index))
+        elif layout_field.count > 1:
+            pieces.append(('array', field.attribute, 0, 0))
+        else:
+            pieces.append(('scalar', field.attribute, 0, 0))
+    parts: list[_Part] = []
+    scalars: list[str] = []
+
+    def close_scalars() -> None:
+        if len(scalars) > 1:
+            parts.append(operator.attrgetter(*scalars))
+        elif scalars:
+            single = operator.attrgetter(scalars[0])
+            parts.append(lambda record: (single(record),))
+        scalars.clear()
+
+    for kind, attribute, first, last in pieces:
+        if kind == 'scalar':
+            scalars.append(attribute)
+            continue
+        close_scalars()
+        getter = operator.attrgetter(attribute)
+        parts.append(getter if kind == 'array' else _slice_of(getter, first, last + 1))
+    close_scalars()
+    return tuple(parts)
+
+
+class OutputEncoder:
+    """The CDR bytes of every output topic for one record, in :data:`OUTPUTS` order.
+
+    The same bytes as :func:`~tract_estimator.messages.cdr.encode` of each topic's
+    :meth:`OutputTopic.values` (``tests/messages/test_outputs.py``), with the getters and
+    structs precompiled: what the node and :func:`encode_outputs` use per record.
+
+    Args:
+        outputs: The topics, in publishing order.
+    """
+
+    __slots__ = ('_plans', 'outputs')
+
+    def __init__(self, outputs: Sequence[OutputTopic] = OUTPUTS) -> None:
+        """Precompile each topic's getters; structs come with the first frame id."""
+        self.outputs = tuple(outputs)
+        self._plans = tuple((LayoutCodec(output.layout).encode, _parts(output))
+                            for output in self.outputs)
+
+    def encode(self, record: OutputRecord, frame_id: str) -> list[bytes]:
+        """Each topic's message for ``record``, stamped with its stamp and ``frame_id``."""
+        stamp = record.stamp_ns
+        encoded = []
+        for encode_one, parts in self._plans:
+            if len(parts) == 1:
+                values = parts[0](record)
+            else:
+                values = ()
+                for part in parts:
+                    values += part(record)
+            encoded.append(encode_one(stamp, frame_id, values))
+        return encoded
+
+
+_ENCODER = OutputEncoder()
+_TOPICS = tuple(output.topic for output in OUTPUTS)
+
+
 def encode_outputs(record: OutputRecord, frame_id: str) -> dict[str, bytes]:
     """The CDR message of every output topic for ``record``, by relative topic name.
 
     Each is stamped with the record's stamp and ``frame_id`` (that of the wheel speeds).
     """
-    stamp = record.stamp_ns
-    return {output.topic: encode(output.layout, stamp, frame_id, output.values(record))
-            for output in OUTPUTS}
+    return dict(zip(_TOPICS, _ENCODER.encode(record, frame_id), strict=True))
 
 
 _CONVERTERS: Final[dict[str, Callable[[Value], Any]]] = {
