@@ -2,18 +2,26 @@
 
 Stamps are integer nanoseconds on the estimator side. A publisher that leaves its header stamp
 at zero gets the receipt time instead (``receipt_ns``, the node clock: sim time when
-``use_sim_time`` is set), so that timeouts still work for such inputs. The output messages are
-built from :data:`tract_estimator.messages.outputs.OUTPUTS`, the table that also gives
-their CDR bytes offline.
+``use_sim_time`` is set), so that timeouts still work for such inputs.
+
+The node takes its inputs as serialized CDR (:data:`RAW_INPUTS`): the fixed layouts of
+:mod:`tract_estimator.messages.cdr` read them with one ``struct`` call, and bytes those do not
+accept (another encapsulation, trailing data) go through rclpy's ``deserialize_message`` and
+the message conversions below, so that any message rclpy reads gives the same sample. It
+publishes the outputs' CDR bytes (:class:`tract_estimator.messages.outputs.OutputEncoder`, the
+bytes offline replay writes). The rclpy output messages (:func:`output_messages`) are built from
+the same table, :data:`tract_estimator.messages.outputs.OUTPUTS`.
 """
 
 from __future__ import annotations
 
 import importlib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from builtin_interfaces.msg import Time
+from rclpy.serialization import deserialize_message
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import (
     EngineTorque,
@@ -25,14 +33,17 @@ from tract_estimator_msgs.msg import (
     WheelSpeeds,
 )
 
-from tract_estimator.messages.cdr import split_stamp
-from tract_estimator.messages.layouts import message_values, time_ns
+from tract_estimator.messages.cdr import LayoutCodec, Value, split_stamp
+from tract_estimator.messages.layouts import LAYOUTS, message_values, time_ns
 from tract_estimator.messages.outputs import OUTPUTS, OutputTopic, record_from_values
 from tract_estimator.messages.topics import (
+    ENGINE_TORQUE_TYPE,
     FRICTION_ESTIMATE_TYPE,
+    GEAR_STATE_TYPE,
     TORQUE_CAP_TYPE,
     TRACTION_STATE_TYPE,
     WHEEL_LOADS_TYPE,
+    WHEEL_SPEEDS_TYPE,
 )
 from tract_estimator.runtime import (
     GearSample,
@@ -44,6 +55,9 @@ from tract_estimator.runtime import (
 
 InputMessage = EngineTorque | GearState | WheelSpeeds
 """An input message of the node."""
+
+Sample = TorqueSample | GearSample | WheelSpeedSample
+"""A sample of one of the estimator's inputs."""
 
 OutputMessage = WheelLoads | TractionState | TorqueCap | FrictionEstimate
 """An output message of the node."""
@@ -106,6 +120,77 @@ def wheel_speed_sample(msg: WheelSpeeds, receipt_ns: int) -> WheelSpeedSample:
         stamp_ns=sample_stamp_ns(msg.header, receipt_ns),
         wheel_speeds_radps=(float(msg.front_left), float(msg.front_right),
                             float(msg.rear_left), float(msg.rear_right)))
+
+
+class InputDecodeError(ValueError):
+    """Bytes received on an input topic that are not a message of its type."""
+
+
+def _torque_from_values(stamp_ns: int, values: Sequence[Value]) -> TorqueSample:
+    return TorqueSample(stamp_ns, float(values[0]))
+
+
+def _gear_from_values(stamp_ns: int, values: Sequence[Value]) -> GearSample:
+    return GearSample(stamp_ns, int(values[0]))
+
+
+def _wheel_speeds_from_values(stamp_ns: int, values: Sequence[Value]) -> WheelSpeedSample:
+    return WheelSpeedSample(stamp_ns, (float(values[0]), float(values[1]), float(values[2]),
+                                       float(values[3])))
+
+
+@dataclass(frozen=True, slots=True)
+class RawInput:
+    """How the serialized messages of one input become the estimator's samples.
+
+    Attributes:
+        name: The input.
+        message_type: Its rclpy message class (what a raw subscription is created with).
+        codec: The fixed layout's decoder.
+        from_values: The sample from the stamp [ns] and the flat field values.
+        from_message: The sample from an rclpy message and the receipt time [ns].
+    """
+
+    name: InputName
+    message_type: type[Any]
+    codec: LayoutCodec
+    from_values: Callable[[int, Sequence[Value]], Sample]
+    from_message: Callable[[Any, int], Sample]
+
+    def to_sample(self, data: bytes, receipt_ns: int) -> tuple[Sample, str]:
+        """The sample of one serialized message, received at ``receipt_ns`` [ns], and its frame id.
+
+        The fixed layout reads our own publishers' bytes; anything it declines goes through
+        rclpy's ``deserialize_message``, so the sample is the one a typed subscription would
+        give.
+
+        Raises:
+            InputDecodeError: Neither can read ``data`` as a message of this type.
+        """
+        decoded = self.codec.decode_fields(data)
+        if decoded is not None:
+            stamp_ns, frame_id, values = decoded
+            return self.from_values(stamp_ns or receipt_ns, values), frame_id
+        try:
+            message = deserialize_message(data, self.message_type)
+        except Exception as err:
+            raise InputDecodeError(
+                f'{self.name}: {len(data)} bytes that are not a '
+                f'{self.codec.layout.type_name} message (ignored): {err}') from err
+        return self.from_message(message, receipt_ns), message.header.frame_id
+
+
+RAW_INPUTS: dict[InputName, RawInput] = {
+    InputName.ENGINE_TORQUE: RawInput(InputName.ENGINE_TORQUE, EngineTorque,
+                                      LayoutCodec(LAYOUTS[ENGINE_TORQUE_TYPE]),
+                                      _torque_from_values, torque_sample),
+    InputName.GEAR: RawInput(InputName.GEAR, GearState, LayoutCodec(LAYOUTS[GEAR_STATE_TYPE]),
+                             _gear_from_values, gear_sample),
+    InputName.WHEEL_SPEEDS: RawInput(InputName.WHEEL_SPEEDS, WheelSpeeds,
+                                     LayoutCodec(LAYOUTS[WHEEL_SPEEDS_TYPE]),
+                                     _wheel_speeds_from_values, wheel_speed_sample),
+}
+"""Each input of our own message types, taken as serialized CDR."""
 
 
 def output_message(output: OutputTopic, record: OutputRecord, header: Header) -> OutputMessage:

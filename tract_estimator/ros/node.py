@@ -1,16 +1,20 @@
 """The ``tract_estimator`` node: live per-wheel loads, traction margin and torque cap.
 
 It converts each input message to a sample, hands it to
-:class:`tract_estimator.runtime.Estimator`, and publishes one WheelLoads, TractionState and
-TorqueCap per ``wheel_speeds`` message, stamped with that message's stamp. The physics and the
-input checks are the estimator's; this module only does ROS plumbing. Topics, types and QoS
-are those of ``docs/interfaces.md``; ``docs/node.md`` describes them with the parameters.
+:class:`tract_estimator.runtime.Estimator`, and publishes one message on every output topic of
+:data:`tract_estimator.messages.outputs.OUTPUTS` (the torque cap first) per ``wheel_speeds``
+message, stamped with that message's stamp. The physics and the input checks are the
+estimator's; this module only does ROS plumbing. Topics, types and QoS are those of
+``docs/interfaces.md``; ``docs/node.md`` describes them with the parameters.
 
 Each input is subscribed on ``inputs.<input>.topic`` with ``inputs.<input>.type``: the
-estimator's own messages by default, converted by :mod:`tract_estimator.ros.conversions`, or a
-standard type (``sensor_msgs/msg/JointState``, ``std_msgs/msg/Float64``, ...) converted by the
-adapters of :mod:`tract_estimator.runtime.adapters`; those without a header are stamped with the
-node clock at receipt (``docs/inputs.md``).
+estimator's own messages by default, taken as serialized CDR (``raw=True``) and read by the
+package's own codecs (:data:`tract_estimator.ros.conversions.RAW_INPUTS`), or a standard type
+(``sensor_msgs/msg/JointState``, ``std_msgs/msg/Float64``, ...) converted by the adapters of
+:mod:`tract_estimator.runtime.adapters`; those without a header are stamped with the node clock
+at receipt (``docs/inputs.md``). The outputs go out as CDR bytes too
+(:class:`~tract_estimator.messages.outputs.OutputEncoder`): the bytes rclpy's messages would
+give, without building four Python messages per input.
 
 Run it as ``tract_estimator_node``, ``tract node`` or ``python -m tract_estimator.ros.node``,
 each followed by ``--ros-args ...``. It starts only with a complete vehicle: every required
@@ -46,22 +50,20 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.utilities import ok, remove_ros_args
 from std_msgs.msg import Header
-from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
 from tract_estimator.config.inputs import InputsConfig
 from tract_estimator.config.parameter_schema import PHYSICS_PARAMETERS
 from tract_estimator.core.friction import FrictionMode
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import Layout, TractionParams
-from tract_estimator.messages.outputs import OUTPUTS
+from tract_estimator.messages.outputs import OUTPUTS, OutputEncoder
 from tract_estimator.ros import stop_signals
 from tract_estimator.ros.conversions import (
     OUTPUT_MESSAGE_TYPES,
-    gear_sample,
+    RAW_INPUTS,
+    InputDecodeError,
+    Sample,
     message_class,
-    output_messages,
-    torque_sample,
-    wheel_speed_sample,
 )
 from tract_estimator.ros.diagnostics import TractionDiagnostics
 from tract_estimator.ros.executors import EXECUTOR_KINDS, make_executor, shutdown_context
@@ -80,7 +82,14 @@ from tract_estimator.ros.parameters import (
     usage_lines,
 )
 from tract_estimator.ros.qos import DIAGNOSTICS_QOS, INPUT_QOS, OUTPUT_QOS
-from tract_estimator.runtime import Estimator, EstimatorOutput, InputName
+from tract_estimator.runtime import (
+    Estimator,
+    EstimatorOutput,
+    GearSample,
+    InputName,
+    TorqueSample,
+    WheelSpeedSample,
+)
 
 if TYPE_CHECKING:
     from rclpy.context import Context
@@ -153,30 +162,31 @@ class TractEstimatorNode(TypedNode):
             hardware_id=configuration.hardware_id or self.get_fully_qualified_name(),
             period_start_ns=self._now_ns())
 
-        self._output_pubs = {
-            output.topic: self.create_publisher(OUTPUT_MESSAGE_TYPES[output.type_name],
-                                                output.topic, OUTPUT_QOS)
-            for output in OUTPUTS}
+        # In OUTPUTS order: the cap first, it is what a torque controller waits for. They
+        # are published as CDR bytes: the bytes rclpy's messages would give.
+        self._output_encoder = OutputEncoder(OUTPUTS)
+        self._output_publishers = [
+            self.create_publisher(OUTPUT_MESSAGE_TYPES[output.type_name], output.topic,
+                                  OUTPUT_QOS).publish
+            for output in OUTPUTS]
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                       DIAGNOSTICS_QOS)
         # The standard qos_overrides.<topic>.subscription.{depth,history,reliability}
         # parameters let a deployment deepen the input queues without a code change.
         overrides = QoSOverridingOptions.with_default_policies()
-        native: dict[InputName, tuple[type[Any], Callable[[Any], None]]] = {
-            InputName.ENGINE_TORQUE: (EngineTorque, self._on_engine_torque),
-            InputName.GEAR: (GearState, self._on_gear),
-            InputName.WHEEL_SPEEDS: (WheelSpeeds, self._on_wheel_speeds),
-        }
         inputs = configuration.inputs
         for input_name in InputName:
             topic, input_type = inputs.topic(input_name), inputs.type_of(input_name)
-            if input_type.native:
-                message_type, callback = native[input_name]
+            # The estimator's own types as CDR bytes (raw): no rclpy message per input.
+            raw = input_type.native
+            if raw:
+                message_type = RAW_INPUTS[input_name].message_type
+                callback = self._native(input_name, RAW_INPUTS[input_name].to_sample)
             else:
                 message_type, callback = adapted_types[input_name], self._adapted(input_name)
             self.create_subscription(message_type, topic,
                                      self._guarded(input_name.value, callback),
-                                     INPUT_QOS, qos_overriding_options=overrides)
+                                     INPUT_QOS, qos_overriding_options=overrides, raw=raw)
         self._diagnostics_timer = self.create_timer(
             configuration.diagnostics_period_s, self._guarded('diagnostics', self._report))
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -248,6 +258,10 @@ class TractEstimatorNode(TypedNode):
         def run(*arguments: object) -> None:
             try:
                 callback(*arguments)
+            except InputDecodeError as err:  # bad bytes from a publisher: no traceback
+                self._diagnostics.on_callback_error()
+                self.get_logger().error(f'{err}; counted in /diagnostics',
+                                        throttle_duration_sec=ERROR_LOG_THROTTLE_S)
             except Exception:  # noqa: BLE001 -- a callback must never take the node down
                 self._diagnostics.on_callback_error()
                 self.get_logger().error(
@@ -255,24 +269,37 @@ class TractEstimatorNode(TypedNode):
                     f'{traceback.format_exc()}', throttle_duration_sec=ERROR_LOG_THROTTLE_S)
         return run
 
-    def _on_engine_torque(self, msg: EngineTorque) -> None:
-        now_ns = self._receipt_ns()
-        self._diagnostics.on_input(InputName.ENGINE_TORQUE, now_ns)
-        with self._lock:
-            self._estimator.on_engine_torque(torque_sample(msg, now_ns))
+    def _native(self, name: InputName,
+                to_sample: Callable[[bytes, int], tuple[Sample, str]]) -> Callable[[bytes], None]:
+        """The callback of an input in the estimator's own type: CDR bytes to the estimator."""
+        on_sample = {InputName.ENGINE_TORQUE: self._on_engine_torque,
+                     InputName.GEAR: self._on_gear,
+                     InputName.WHEEL_SPEEDS: self._on_wheel_speeds}[name]
+        on_input = self._diagnostics.on_input
+        receipt_ns = self._receipt_ns
 
-    def _on_gear(self, msg: GearState) -> None:
-        now_ns = self._receipt_ns()
-        self._diagnostics.on_input(InputName.GEAR, now_ns)
-        with self._lock:
-            self._estimator.on_gear(gear_sample(msg, now_ns))
+        def on_message(data: bytes) -> None:
+            now_ns = receipt_ns()
+            on_input(name, now_ns)
+            sample, frame_id = to_sample(data, now_ns)
+            on_sample(sample, frame_id)
+        return on_message
 
-    def _on_wheel_speeds(self, msg: WheelSpeeds) -> None:
-        now_ns = self._receipt_ns()
-        self._diagnostics.on_input(InputName.WHEEL_SPEEDS, now_ns)
+    def _on_engine_torque(self, sample: Sample, _frame_id: str) -> None:
+        assert isinstance(sample, TorqueSample)
         with self._lock:
-            output = self._estimator.on_wheel_speeds(wheel_speed_sample(msg, now_ns))
-        self._publish(output, msg.header.frame_id)
+            self._estimator.on_engine_torque(sample)
+
+    def _on_gear(self, sample: Sample, _frame_id: str) -> None:
+        assert isinstance(sample, GearSample)
+        with self._lock:
+            self._estimator.on_gear(sample)
+
+    def _on_wheel_speeds(self, sample: Sample, frame_id: str) -> None:
+        assert isinstance(sample, WheelSpeedSample)
+        with self._lock:
+            output = self._estimator.on_wheel_speeds(sample)
+        self._publish(output, frame_id)
 
     def _adapted(self, name: InputName) -> Callable[[Any], None]:
         """The callback of an input in a standard type: adapt, then feed the estimator."""
@@ -287,9 +314,9 @@ class TractEstimatorNode(TypedNode):
         return on_message
 
     def _publish(self, output: EstimatorOutput, frame_id: str) -> None:
-        # In OUTPUTS order: the cap first, it is what a torque controller waits for.
-        for topic, message in output_messages(output.record, frame_id):
-            self._output_pubs[topic.topic].publish(message)
+        encoded = self._output_encoder.encode(output.record, frame_id)
+        for publish, data in zip(self._output_publishers, encoded, strict=True):
+            publish(data)
         self._diagnostics.on_output(output)
 
     def _report(self) -> None:

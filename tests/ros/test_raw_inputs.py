@@ -1,0 +1,102 @@
+"""The node's serialized inputs: bytes our layout declines go through rclpy; garbage is counted."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
+
+from tract_estimator.messages.cdr import (
+    encode_engine_torque,
+    encode_gear_state,
+    encode_wheel_quad,
+)
+from tract_estimator.ros import conversions
+from tract_estimator.ros.conversions import RAW_INPUTS, InputDecodeError
+from tract_estimator.ros.node import TractEstimatorNode
+from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
+
+from .harness import RWD_CONFIG, Probe, Ros, wait_until
+
+T0_NS = 5_000_000_000_000
+SPEEDS = (25.0, 25.0, 25.5, 25.5)
+
+
+def _start(ros: Ros) -> tuple[TractEstimatorNode, Probe]:
+    ros.init(['test', '--ros-args', '--params-file', str(RWD_CONFIG)])
+    node = TractEstimatorNode(context=ros.context)
+    probe = ros.probe()
+    ros.spin(node, probe.node)
+    assert wait_until(probe.connected), 'probe did not match the node'
+    return node, probe
+
+
+def _torque_and_gear(node: TractEstimatorNode, probe: Probe, stamp_ns: int) -> None:
+    stats = node.estimator.stats
+    before = {name: stats[name].received for name in (InputName.ENGINE_TORQUE, InputName.GEAR)}
+    probe.torque_pub.publish(encode_engine_torque(stamp_ns, 'base_link', 150.0))
+    probe.gear_pub.publish(encode_gear_state(stamp_ns, 'base_link', 1))
+    assert wait_until(lambda: all(stats[name].received > count
+                                  for name, count in before.items()))
+
+
+def test_own_types_are_taken_raw_standard_types_as_messages(ros: Ros,
+                                                            tmp_path: Path) -> None:
+    """Inputs in the estimator's own types are raw subscriptions; a Float64 torque is typed."""
+    config = tmp_path / 'rwd.yaml'
+    config.write_text(RWD_CONFIG.read_text(encoding='utf-8').rstrip('\n') + (
+        '\n    inputs:\n      engine_torque:\n        type: std_msgs/msg/Float64\n'),
+        encoding='utf-8')
+    ros.init(['test', '--ros-args', '--params-file', str(config)])
+    node = TractEstimatorNode(context=ros.context)
+    raw = {subscription.topic_name.rsplit('/', 1)[-1]: subscription.raw
+           for subscription in node.subscriptions}
+    assert raw == {'engine_torque': False, 'gear': True, 'wheel_speeds': True}
+    assert {RAW_INPUTS[name].message_type for name in InputName} == {
+        EngineTorque, GearState, WheelSpeeds}
+    node.destroy_node()
+
+
+def test_fixed_layout_reads_rmw_padded_bytes_without_rclpy(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Our bytes padded to 4 as rmw_fastrtps delivers them never reach deserialize_message."""
+    def refuse(*_arguments: object) -> None:
+        raise AssertionError('deserialize_message called')
+
+    monkeypatch.setattr(conversions, 'deserialize_message', refuse)
+    data = encode_gear_state(7, 'base', 3)
+    padded = data + b'\x00' * (-len(data) % 4)
+    assert RAW_INPUTS[InputName.GEAR].to_sample(padded, 99) == (GearSample(7, 3), 'base')
+    assert RAW_INPUTS[InputName.ENGINE_TORQUE].to_sample(
+        encode_engine_torque(0, '', -2.5), 99) == (TorqueSample(99, -2.5), '')
+
+
+def test_bytes_the_layout_declines_give_rclpys_sample() -> None:
+    """Bytes with more trailing data than padding: rclpy's sample; too short: one error."""
+    data = encode_wheel_quad(0, 'odom', SPEEDS)
+    trailing = data + b'\x00' * 8  # more than padding: our layout declines, rclpy reads
+    raw = RAW_INPUTS[InputName.WHEEL_SPEEDS]
+    assert raw.codec.decode_fields(trailing) is None
+    assert raw.to_sample(trailing, 42) == (WheelSpeedSample(42, SPEEDS), 'odom')
+    with pytest.raises(InputDecodeError, match=r'wheel_speeds: 12 bytes that are not a '
+                                               r'tract_estimator_msgs/msg/WheelSpeeds'):
+        raw.to_sample(data[:12], 42)
+
+
+def test_node_answers_declined_bytes_and_counts_garbage(ros: Ros) -> None:
+    """Over DDS: bytes only rclpy reads are answered; truncated ones are one counted error."""
+    node, probe = _start(ros)
+    _torque_and_gear(node, probe, T0_NS)
+    good = encode_wheel_quad(T0_NS + 1, 'odom', SPEEDS)
+    probe.speeds_pub.publish(good + b'\x00' * 8)
+    loads, state, cap = probe.wait_outputs(T0_NS + 1)
+    assert state.status == 0
+    assert {loads.header.frame_id, state.header.frame_id, cap.header.frame_id} == {'odom'}
+    probe.speeds_pub.publish(good[:20])
+    assert wait_until(lambda: node._diagnostics.callback_errors == 1)
+    probe.speeds_pub.publish(encode_wheel_quad(T0_NS + 2, 'odom', SPEEDS))
+    again = probe.wait_outputs(T0_NS + 2)
+    assert again[0].front_left == loads.front_left
+    assert node._diagnostics.callback_errors == 1
+    assert node.estimator.stats[InputName.WHEEL_SPEEDS].received == 2
