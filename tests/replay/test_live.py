@@ -1,14 +1,15 @@
-"""Live replay through the node process agrees with offline replay, message for message.
+"""Live replay through the node process agrees with offline replay, byte for byte.
 
 Every committed bag is replayed both ways in full (about 2 ms per wheel-speed message live, so
-~20 s for all seven). The outputs must agree to 1e-9 in every field; in fact they are the same
-bytes, the live ones followed by the zero padding rmw_fastrtps adds up to a multiple of 4.
+~20 s for all seven). The node publishes the CDR bytes offline replay writes, so every output
+message received live is the offline one exactly, followed by the zero padding to a multiple
+of 4 bytes that Fast DDS puts after a payload (RTPS aligns each submessage to 4 bytes) and that
+a raw subscriber, like ``ros2 bag record``, receives with it.
 """
 
 from __future__ import annotations
 
 import csv
-import math
 import os
 import signal
 import subprocess
@@ -29,13 +30,7 @@ from tract_estimator.sim.scenarios import SCENARIOS
 
 REPO = Path(__file__).resolve().parents[2]
 NAMES = [scenario.name for scenario in SCENARIOS]
-TOLERANCE = 1e-9
-"""Largest difference of any output field, absolute and relative; live and offline run the same
-code on the same float64 values, so they agree exactly and this only guards the comparison."""
-
-FIELDS = {output.topic: tuple(field.name for field in output.layout.fields)
-          for output in OUTPUTS}
-"""Every field of every output topic, friction_estimate included."""
+OUTPUT_TOPICS = [output.topic for output in OUTPUTS]
 
 
 def _params_of(name: str) -> Path:
@@ -48,39 +43,28 @@ def _offline(bag: Path, params: Path, out: Path) -> ReplaySummary:
 
 
 def _outputs(path: Path) -> dict[str, list[tuple[int, bytes, Any]]]:
-    found: dict[str, list[tuple[int, bytes, Any]]] = {relative: [] for relative in FIELDS}
+    found: dict[str, list[tuple[int, bytes, Any]]] = {relative: [] for relative in OUTPUT_TOPICS}
     with BagReader(path) as reader:
-        for message in reader.messages([f'/{relative}' for relative in FIELDS]):
+        for message in reader.messages([f'/{relative}' for relative in OUTPUT_TOPICS]):
             found[message.channel.topic[1:]].append(
                 (message.log_time_ns, message.data, reader.decode(message)))
     return found
 
 
-def _same(actual: float, expected: float) -> bool:
-    if math.isinf(expected) or math.isinf(actual):
-        return actual == expected
-    return math.isclose(actual, expected, rel_tol=TOLERANCE, abs_tol=TOLERANCE)
+def _as_delivered(data: bytes) -> bytes:
+    """A payload as Fast DDS delivers it: zero-padded to a multiple of 4 bytes."""
+    return data + bytes(-len(data) % 4)
 
 
 def _assert_agree(live_path: Path, offline_path: Path) -> None:
     live, offline = _outputs(live_path), _outputs(offline_path)
-    for relative, names in FIELDS.items():
+    for relative in OUTPUT_TOPICS:
         assert len(live[relative]) == len(offline[relative]) > 0, relative
-        for (live_time, live_data, live_msg), (time_ns, data, msg) in zip(
+        for (live_time, live_data, _), (time_ns, data, _) in zip(
                 live[relative], offline[relative], strict=True):
-            where = f'{relative} at log time {time_ns}'
+            where = f'{relative} at log time {time_ns}: {live_data.hex()} != {data.hex()}'
             assert live_time == time_ns, where
-            assert live_msg.header.stamp.sec == msg.header.stamp.sec, where
-            assert live_msg.header.stamp.nanosec == msg.header.stamp.nanosec, where
-            assert live_msg.header.frame_id == msg.header.frame_id, where
-            for name in names:
-                actual, expected = getattr(live_msg, name), getattr(msg, name)
-                pairs = zip(actual, expected, strict=True) if isinstance(
-                    expected, list | tuple) else [(actual, expected)]
-                for one, other in pairs:
-                    assert _same(float(one), float(other)), f'{where}: {name} {one} != {other}'
-            assert live_data[:len(data)] == data, where
-            assert set(live_data[len(data):]) <= {0} and len(live_data) - len(data) < 4, where
+            assert live_data == _as_delivered(data), where
 
 
 def _live(bag: Path, params: Path, out: Path, env: dict[str, str]) -> LiveReplaySummary:
@@ -236,6 +220,6 @@ def test_ctrl_c_leaves_a_valid_bag_and_stops_the_node(tract_command: list[str],
     written = _outputs(out)
     counts = {relative: len(items) for relative, items in written.items()}
     assert 0 < counts['wheel_loads'] < 2001
-    assert counts['wheel_loads'] == counts['traction_state'] == counts['torque_cap']
+    assert len(set(counts.values())) == 1, counts
     assert os.path.getsize(out) > 0
     assert not list(tmp_path.glob('.*.partial'))
