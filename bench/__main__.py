@@ -14,11 +14,18 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from bench import core_cost, fleet_scale, node_latency, replay_throughput, synthetic
+from bench import (
+    core_cost,
+    fleet_scale,
+    node_latency,
+    node_profile,
+    replay_throughput,
+    synthetic,
+)
 from bench.table import Row, format_table
 from tract_estimator.compiled import build_status
 
-SECTIONS = ('core', 'replay', 'memory', 'fleet', 'node')
+SECTIONS = ('core', 'replay', 'memory', 'fleet', 'node', 'profile')
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS = ROOT / 'config' / 'gillespie_rwd.yaml'
 SIM_BAG = ROOT / 'bags' / 'shifts_all_gears.mcap'
@@ -75,12 +82,17 @@ def run(sections: Sequence[str], *, quick: bool, build_dir: Path) -> list[Row]:
         large = fleet_scale.memory_in_child(many, PARAMS)
         rows += fleet_scale.memory_rows(large, small)
     if 'node' in sections:
-        _log('node: relay, then node, at 100 Hz and 1 kHz ...')
-        window_s = 0.5 if quick else 5.0
-        relay, node = node_latency.measure(PARAMS, slow_s=window_s, fast_s=window_s)
-        for line in node_latency.summary_lines([relay, node]):
-            _log(f'  {line}')
-        rows += node_latency.rows(relay, node)
+        count = 100 if quick else 5000
+        repeats = 1 if quick else 3
+        _log(f'node: {repeats} repeats of relay and node, {count} wheel speeds at 100 Hz and '
+             f'at 1 kHz each ...')
+        rows += node_latency.rows(node_latency.measure(
+            PARAMS, slow_count=count, fast_count=count, repeats=repeats, log=_log))
+    if 'profile' in sections:
+        count = 300 if quick else 5000
+        _log(f'profile: the node in process at 1 kHz, {count} wheel speeds ...')
+        rows += node_profile.rows(node_profile.run_in_child(1000.0, count,
+                                                            warmup=100 if quick else 500))
     return rows
 
 

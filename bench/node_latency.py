@@ -1,41 +1,56 @@
-"""Node latency and CPU across two processes over loopback, against a bare rclpy relay.
+"""Node latency, CPU and drops across two processes over loopback, against a bare rclpy relay.
 
-The bench process publishes ``engine_torque`` and ``gear`` at 100 Hz throughout (so the node is
-OK, not STALE) and ``wheel_speeds`` at the rate under test from a paced thread, and receives
-``torque_cap`` on a SingleThreadedExecutor. Latency is the receive time in the bench process
-minus the send time of the wheel-speed message with the same header stamp (both sides copy it),
-so it includes both processes' DDS and executor costs. The target process's CPU use over the
-100 Hz window comes from ``/proc/<pid>/stat`` (utime + stime). Each target runs in a ROS domain of
-its own, with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``.
+Node and relay (:mod:`bench.relay`) run the same way: their own process started with the same
+Python, SingleThreadedExecutor, the node's QoS, raw inputs, and per wheel-speed message one
+message on every output topic with the node's sizes in bytes. Each is pinned to one core with
+``taskset -c`` and the bench process to another, where the machine has two (this keeps the
+sender off the target's core; on a shared machine other processes still come and go).
+
+The bench process publishes ``engine_torque`` and ``gear`` at 100 Hz throughout (so that the
+node is OK, not STALE) and ``wheel_speeds`` at the rate under test from a paced thread, all as
+raw CDR, and receives ``torque_cap`` raw on a SingleThreadedExecutor in another thread (only
+the cap: a subscriber per output would cost the bench process more than the node; the target
+still publishes all of them, with no reader for the other three). Latency is the receive time
+minus the send time of the wheel-speed message with the same header stamp, so it includes both
+processes' executors and Fast DDS over loopback. CPU is the target's utime + stime
+(``/proc/<pid>/stat``, all its threads) over the window. A drop is a wheel-speed message sent
+whose cap never came back.
+
+A repeat measures the relay then the node (the node first on odd repeats, so that a drift of
+the machine's load does not always favour one), each at 100 Hz then at 1 kHz, each target in a
+ROS domain of its own with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Ratios are node over
+relay within one repeat; the table gives their median over the repeats and their range.
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import statistics
+import struct
 import subprocess
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-from bench.table import Row, checked
-
-if TYPE_CHECKING:
-    from std_msgs.msg import Header
-    from tract_estimator_msgs.msg import TorqueCap, TractionState
+from bench.table import Row
 
 P99_TARGET = 1.10
-"""Target: the node's p99 latency at 1 kHz at most this factor of the relay's."""
+"""Target: the node's p99 latency at most this factor of the relay's (both rates)."""
+CPU_TARGET = 1.20
+"""Target: the node's CPU use at 1 kHz at most this factor of the relay's."""
 DOMAINS = {'relay': 88, 'node': 89}
 """ROS domain of each target (and of the bench process while it measures it)."""
 FRAME_ID = 'base_link'
+TARGETS = ('relay', 'node')
 _CLOCK_TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 _STARTUP_TIMEOUT_S = 30.0
+_STAMP = struct.Struct('<iI')
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,6 +74,11 @@ class Window:
         """torque_cap messages matched to a sent wheel-speed message."""
         return len(self.latencies_us)
 
+    @property
+    def drops(self) -> int:
+        """Wheel-speed messages sent whose torque_cap did not come back."""
+        return self.sent - self.received
+
     def percentile(self, fraction: float) -> float:
         """A latency percentile [us] (nearest rank); NaN without samples."""
         if not self.latencies_us:
@@ -76,21 +96,77 @@ class TargetResult:
     fast: Window
 
 
+@dataclass(frozen=True, slots=True)
+class Repeat:
+    """One repeat: the relay and the node measured one after the other."""
+
+    relay: TargetResult
+    node: TargetResult
+
+
+@dataclass(frozen=True, slots=True)
+class Pinning:
+    """Which cores the target and the bench process run on (None: not pinned)."""
+
+    target: frozenset[int] | None
+    bench: frozenset[int] | None
+
+    def describe(self) -> str:
+        """One line for the log."""
+        if self.target is None:
+            return 'not pinned (fewer than two cores available)'
+        return (f'target on core {",".join(map(str, sorted(self.target)))} (taskset -c), '
+                f'bench process on core {",".join(map(str, sorted(self.bench or ())))}')
+
+
+def pinning() -> Pinning:
+    """The target on the first available core, the bench process on the others."""
+    if not hasattr(os, 'sched_getaffinity'):
+        return Pinning(None, None)
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) < 2:
+        return Pinning(None, None)
+    return Pinning(frozenset(cores[:1]), frozenset(cores[1:]))
+
+
+@contextmanager
+def _bench_process_on(cores: frozenset[int] | None) -> Iterator[None]:
+    if cores is None:
+        yield
+        return
+    before = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, cores)
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, before)
+
+
 def _cpu_ticks(pid: int) -> int:
     fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
     return int(fields[11]) + int(fields[12])  # utime, stime (fields 14 and 15)
 
 
-def _command(name: str, params_path: Path) -> list[str]:
+def _command(name: str, params_path: Path, cores: frozenset[int] | None) -> list[str]:
     if name == 'relay':
-        return [sys.executable, '-m', 'bench.relay']
-    return [sys.executable, '-m', 'tract_estimator.ros.node', '--executor', 'single',
-            '--ros-args', '--params-file', str(params_path)]
+        command = [sys.executable, '-m', 'bench.relay']
+    else:
+        command = [sys.executable, '-m', 'tract_estimator.ros.node', '--executor', 'single',
+                   '--ros-args', '--params-file', str(params_path)]
+    taskset = shutil.which('taskset')
+    if cores is not None and taskset is not None:
+        command = [taskset, '-c', ','.join(map(str, sorted(cores))), *command]
+    return command
+
+
+def _stamp_ns(data: bytes) -> int:
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return int(sec) * 1_000_000_000 + int(nanosec)
 
 
 @dataclass
 class _Probe:
-    """The bench side: publishers, the torque_cap subscription and the send times."""
+    """The bench side: raw publishers, the raw torque_cap subscription and the send times."""
 
     domain_id: int
     sent_ns: dict[int, int] = field(default_factory=dict)
@@ -102,31 +178,32 @@ class _Probe:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
-        from tract_estimator_msgs.msg import (
-            EngineTorque,
-            GearState,
-            TorqueCap,
-            TractionState,
-            WheelSpeeds,
-        )
+        from tract_estimator_msgs.msg import TorqueCap, TractionState
 
-        from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
+        from tract_estimator.messages.cdr import LayoutCodec
+        from tract_estimator.messages.layouts import LAYOUTS
+        from tract_estimator.messages.topics import TRACTION_STATE_TYPE
+        from tract_estimator.ros.conversions import RAW_INPUTS
+        from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
+        from tract_estimator.runtime import InputName
 
-        self._types = (EngineTorque, GearState, WheelSpeeds)
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('bench_probe', context=self.context)
-        self.torque_pub = self.node.create_publisher(EngineTorque, 'engine_torque', INPUT_QOS)
-        self.gear_pub = self.node.create_publisher(GearState, 'gear', INPUT_QOS)
-        self.speeds_pub = self.node.create_publisher(WheelSpeeds, 'wheel_speeds', INPUT_QOS)
+        self.publishers = {name: self.node.create_publisher(raw.message_type, str(name),
+                                                            INPUT_QOS)
+                           for name, raw in RAW_INPUTS.items()}
+        self.codecs = {name: raw.codec for name, raw in RAW_INPUTS.items()}
+        self.state_codec = LayoutCodec(LAYOUTS[TRACTION_STATE_TYPE])
+        self.speeds_pub = self.publishers[InputName.WHEEL_SPEEDS]
         reliable_deep = OUTPUT_QOS.__class__(history=OUTPUT_QOS.history, depth=1000,
                                              reliability=OUTPUT_QOS.reliability,
                                              durability=OUTPUT_QOS.durability)
         self.cap_sub = self.node.create_subscription(TorqueCap, 'torque_cap', self._on_cap,
-                                                     reliable_deep)
+                                                     reliable_deep, raw=True)
         self.state_sub = self.node.create_subscription(TractionState, 'traction_state',
-                                                       self._on_state, reliable_deep)
+                                                       self._on_state, reliable_deep, raw=True)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._spinner = threading.Thread(target=self._spin, daemon=True)
@@ -141,37 +218,36 @@ class _Probe:
         except (ExternalShutdownException, RuntimeError):
             pass
 
-    def _on_cap(self, msg: TorqueCap) -> None:
+    def _on_cap(self, data: bytes) -> None:
         now = time.perf_counter_ns()
-        stamp = msg.header.stamp
-        sent = self.sent_ns.get(stamp.sec * 1_000_000_000 + stamp.nanosec)
+        sent = self.sent_ns.get(_stamp_ns(data))
         if sent is not None:
             self.latencies_ns.append(now - sent)
 
-    def _on_state(self, msg: TractionState) -> None:
-        if msg.status == 0:
+    def _on_state(self, data: bytes) -> None:
+        decoded = self.state_codec.decode_fields(data)
+        if decoded is not None and decoded[2][-1] == 0:  # status, the last field: OK
             self.ok_states += 1
-
-    def header(self, stamp_ns: int) -> Header:
-        from builtin_interfaces.msg import Time
-        from std_msgs.msg import Header
-
-        return Header(stamp=Time(sec=stamp_ns // 1_000_000_000,
-                                 nanosec=stamp_ns % 1_000_000_000), frame_id=FRAME_ID)
 
     def matched(self) -> bool:
         """The target's subscription and publisher are discovered."""
         return (self.speeds_pub.get_subscription_count() > 0
                 and self.cap_sub.get_publisher_count() > 0)
 
-    def run(self, rate_hz: float, duration_s: float) -> tuple[int, list[int]]:
-        """Publish wheel speeds at ``rate_hz`` for ``duration_s``; sent count and latencies."""
-        engine_torque, gear_state, wheel_speeds = self._types
+    def run(self, rate_hz: float, count: int) -> tuple[int, list[int]]:
+        """Publish ``count`` wheel speeds at ``rate_hz``; sent count and latencies [ns]."""
+        from tract_estimator.runtime import InputName
+
+        torque_codec = self.codecs[InputName.ENGINE_TORQUE]
+        gear_codec = self.codecs[InputName.GEAR]
+        speeds_codec = self.codecs[InputName.WHEEL_SPEEDS]
+        torque_pub = self.publishers[InputName.ENGINE_TORQUE].publish
+        gear_pub = self.publishers[InputName.GEAR].publish
+        speeds_pub = self.speeds_pub.publish
         self.sent_ns.clear()
         self.latencies_ns = []
         period_ns = round(1e9 / rate_hz)
         side_every = max(1, round(rate_hz / 100.0))
-        count = round(rate_hz * duration_s)
         start = time.perf_counter_ns()
         last_stamp = 0
         for index in range(count):
@@ -181,14 +257,12 @@ class _Probe:
                 time.sleep(delay * 1e-9)
             stamp = max(time.time_ns(), last_stamp + 1)
             last_stamp = stamp
-            header = self.header(stamp)
             if index % side_every == 0:
-                self.torque_pub.publish(engine_torque(header=header, torque_nm=120.0))
-                self.gear_pub.publish(gear_state(header=header, gear=2))
-            message = wheel_speeds(header=header, front_left=40.0, front_right=40.1,
-                                   rear_left=41.5, rear_right=41.8)
+                torque_pub(torque_codec.encode(stamp, FRAME_ID, (120.0,)))
+                gear_pub(gear_codec.encode(stamp, FRAME_ID, (2,)))
+            data = speeds_codec.encode(stamp, FRAME_ID, (40.0, 40.1, 41.5, 41.8))
             self.sent_ns[stamp] = time.perf_counter_ns()
-            self.speeds_pub.publish(message)
+            speeds_pub(data)
         time.sleep(0.5)  # stragglers
         return count, list(self.latencies_ns)
 
@@ -211,35 +285,34 @@ def _stop(process: subprocess.Popen[bytes]) -> None:
             process.wait()
 
 
-def measure_target(name: str, params_path: Path, *, slow_s: float, fast_s: float,
-                   slow_hz: float = 100.0, fast_hz: float = 1000.0) -> TargetResult:
+def measure_target(name: str, params_path: Path, *, slow_count: int, fast_count: int,
+                   pinned: Pinning, slow_hz: float = 100.0,
+                   fast_hz: float = 1000.0) -> TargetResult:
     """Start ``name`` (relay or node) in its own process and measure both windows."""
-    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    domain = DOMAINS[name]
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain),
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(DOMAINS[name]),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
     root = Path(__file__).resolve().parent.parent
-    process = subprocess.Popen(_command(name, params_path), env=env, cwd=root,
+    process = subprocess.Popen(_command(name, params_path, pinned.target), env=env, cwd=root,
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    probe = _Probe(domain)
+    probe = _Probe(DOMAINS[name])
     try:
         deadline = time.monotonic() + _STARTUP_TIMEOUT_S
         while not probe.matched():
             if process.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f'{name}: did not start (exit code {process.poll()})')
             time.sleep(0.05)
-        # Warm-up until outputs flow (and, for the node, its status is OK).
+        # Warm-up until outputs flow and the state says OK (the relay's zeros are OK).
         while True:
-            probe.run(100.0, 0.2)
-            if probe.latencies_ns and (name == 'relay' or probe.ok_states > 0):
+            probe.run(100.0, 20)
+            if probe.latencies_ns and probe.ok_states > 0:
                 break
             if process.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f'{name}: no outputs (OK status) within the start-up time')
         probe.node.destroy_subscription(probe.state_sub)
         windows = []
-        for rate_hz, duration_s in ((slow_hz, slow_s), (fast_hz, fast_s)):
+        for rate_hz, count in ((slow_hz, slow_count), (fast_hz, fast_count)):
             before, started = _cpu_ticks(process.pid), time.monotonic()
-            sent, latencies = probe.run(rate_hz, duration_s)
+            sent, latencies = probe.run(rate_hz, count)
             cpu_s = (_cpu_ticks(process.pid) - before) / _CLOCK_TICKS_PER_S
             cpu_pct = 100.0 * cpu_s / (time.monotonic() - started)
             windows.append(Window(rate_hz=rate_hz, sent=sent,
@@ -251,50 +324,99 @@ def measure_target(name: str, params_path: Path, *, slow_s: float, fast_s: float
     return TargetResult(name=name, slow=windows[0], fast=windows[1])
 
 
-def measure(params_path: Path, *, slow_s: float = 5.0,
-            fast_s: float = 5.0) -> tuple[TargetResult, TargetResult]:
-    """The relay's and the node's windows, one after the other."""
-    relay = measure_target('relay', params_path, slow_s=slow_s, fast_s=fast_s)
-    node = measure_target('node', params_path, slow_s=slow_s, fast_s=fast_s)
-    return relay, node
+def measure(params_path: Path, *, slow_count: int = 5000, fast_count: int = 5000,
+            repeats: int = 3, log: Callable[[str], None] | None = None) -> list[Repeat]:
+    """``repeats`` repeats of the relay and the node, pinned where the machine allows."""
+    pinned = pinning()
+    if log is not None:
+        log(f'  pinning: {pinned.describe()}')
+    results = []
+    with _bench_process_on(pinned.bench):
+        for index in range(repeats):
+            order = TARGETS if index % 2 == 0 else TARGETS[::-1]
+            measured = {name: measure_target(name, params_path, slow_count=slow_count,
+                                             fast_count=fast_count, pinned=pinned)
+                        for name in order}
+            repeat = Repeat(relay=measured['relay'], node=measured['node'])
+            results.append(repeat)
+            if log is not None:
+                for line in summary_lines([repeat]):
+                    log(f'  repeat {index + 1}: {line}')
+    return results
 
 
-def _latency_rows(rate: str, node: Window, relay: Window) -> list[Row]:
-    result = []
-    for label, fraction in (('p50', 0.50), ('p99', 0.99), ('max', 1.0)):
-        measured, baseline = node.percentile(fraction), relay.percentile(fraction)
-        name = f'node: latency {rate} {label} [us]'
-        ratio = measured / baseline
-        if rate == '1 kHz' and label == 'p99':
-            result.append(checked(name, f'{measured:,.0f}', f'{baseline:,.0f} (relay)', ratio,
-                                  target=f'<= {P99_TARGET:.2f}x',
-                                  test=lambda value: value <= P99_TARGET))
-        else:
-            result.append(Row(name, f'{measured:,.0f}', f'{baseline:,.0f} (relay)', ratio))
+def _ratio(measured: float, baseline: float) -> float:
+    return measured / baseline if baseline > 0 else float('nan')
+
+
+def _spread(ratios: Sequence[float]) -> str:
+    return f'{min(ratios):.3g}-{max(ratios):.3g}x' if len(ratios) > 1 else ''
+
+
+def _paired_row(name: str, repeats: Sequence[Repeat], value: Callable[[TargetResult], float],
+                unit_format: str, target: float | None = None) -> Row:
+    """Median node and relay figures, median and range of the per-repeat ratios."""
+    node = [value(repeat.node) for repeat in repeats]
+    relay = [value(repeat.relay) for repeat in repeats]
+    ratios = [_ratio(a, b) for a, b in zip(node, relay, strict=True)]
+    ratio = statistics.median(ratios)
+    measured = format(statistics.median(node), unit_format)
+    baseline = f'{format(statistics.median(relay), unit_format)} (relay)'
+    if target is None:
+        return Row(name, measured, baseline, ratio, spread=_spread(ratios))
+    return Row(name, measured, baseline, ratio, f'<= {target:.2f}x', ratio <= target,
+               _spread(ratios))
+
+
+def _slow(target: TargetResult) -> Window:
+    return target.slow
+
+
+def _fast(target: TargetResult) -> Window:
+    return target.fast
+
+
+def _percentile_of(window: Callable[[TargetResult], Window],
+                   fraction: float) -> Callable[[TargetResult], float]:
+    def percentile(target: TargetResult) -> float:
+        return window(target).percentile(fraction)
+    return percentile
+
+
+def _cpu_of(window: Callable[[TargetResult], Window]) -> Callable[[TargetResult], float]:
+    def cpu(target: TargetResult) -> float:
+        return window(target).cpu_pct
+    return cpu
+
+
+def rows(repeats: Sequence[Repeat]) -> list[Row]:
+    """Latency, CPU and drop rows of the node against the relay, over the repeats."""
+    result: list[Row] = []
+    windows = (('100 Hz', _slow), ('1 kHz', _fast))
+    for rate, window in windows:
+        for label, fraction in (('p50', 0.50), ('p99', 0.99), ('max', 1.0)):
+            result.append(_paired_row(f'node: latency {rate} {label} [us]', repeats,
+                                      _percentile_of(window, fraction), ',.0f',
+                                      P99_TARGET if label == 'p99' else None))
+    result.append(_paired_row('node: CPU at 100 Hz [% of one core]', repeats, _cpu_of(_slow),
+                              '.1f'))
+    result.append(_paired_row('node: CPU at 1 kHz [% of one core]', repeats, _cpu_of(_fast),
+                              '.1f', CPU_TARGET))
+    for rate, window in windows:
+        sent = window(repeats[0].node).sent
+        node_drops = [window(repeat.node).drops for repeat in repeats]
+        relay_drops = [window(repeat.relay).drops for repeat in repeats]
+        result.append(Row(f'node: drops at {rate} [of {sent}, each repeat]',
+                          ', '.join(map(str, node_drops)),
+                          f'{", ".join(map(str, relay_drops))} (relay)', float('nan'),
+                          'none dropped', max(node_drops) == 0))
     return result
 
 
-def rows(relay: TargetResult, node: TargetResult) -> list[Row]:
-    """Latency, CPU and drop rows of the node against the relay."""
-    node_drops = node.fast.sent - node.fast.received
-    relay_drops = relay.fast.sent - relay.fast.received
-    return [
-        *_latency_rows('100 Hz', node.slow, relay.slow),
-        *_latency_rows('1 kHz', node.fast, relay.fast),
-        Row('node: CPU at 100 Hz [% of one core]', f'{node.slow.cpu_pct:.1f}',
-            f'{relay.slow.cpu_pct:.1f} (relay)', node.slow.cpu_pct / relay.slow.cpu_pct
-            if relay.slow.cpu_pct > 0 else float('nan')),
-        Row('node: CPU at 1 kHz [% of one core]', f'{node.fast.cpu_pct:.1f}',
-            f'{relay.fast.cpu_pct:.1f} (relay)', node.fast.cpu_pct / relay.fast.cpu_pct
-            if relay.fast.cpu_pct > 0 else float('nan')),
-        Row(f'node: drops at 1 kHz [of {node.fast.sent}]', f'{node_drops}',
-            f'{relay_drops} (relay)', float('nan'), 'none dropped', node_drops == 0),
-    ]
-
-
-def summary_lines(results: Sequence[TargetResult]) -> list[str]:
-    """One line per target and window, for the log."""
+def summary_lines(repeats: Sequence[Repeat]) -> list[str]:
+    """One line per repeat, target and window, for the log."""
     return [f'{result.name}: {window.rate_hz:g} Hz sent {window.sent}, received '
-            f'{window.received}, median {statistics.median(window.latencies_us or [0.0]):.0f} '
-            f'us, CPU {window.cpu_pct:.1f} %'
-            for result in results for window in (result.slow, result.fast)]
+            f'{window.received}, p50 {window.percentile(0.5):.0f} us, p99 '
+            f'{window.percentile(0.99):.0f} us, CPU {window.cpu_pct:.1f} %'
+            for repeat in repeats for result in (repeat.relay, repeat.node)
+            for window in (result.slow, result.fast)]

@@ -1,8 +1,13 @@
 """``python -m bench.relay``: the bare rclpy relay the node's latency is compared with.
 
-Subscribes ``wheel_speeds`` and publishes one ``torque_cap`` per message carrying its header
-(stamp and frame id), with the node's QoS (inputs sensor data at the node's depth, output
-reliable keep-last 1) on a SingleThreadedExecutor, and does nothing else.
+It is the node without the node's own work: the same QoS (:data:`INPUT_QOS` in,
+:data:`OUTPUT_QOS` out, imported from the node), the same SingleThreadedExecutor, raw
+subscriptions of the same three inputs, and per ``wheel_speeds`` message one message on each of
+the node's output topics (:data:`~tract_estimator.messages.outputs.OUTPUTS`, in its order) of
+the same type and the same size in bytes as the node's: the wheel speeds' header (stamp and
+frame id) followed by the output's fields as zeros, spliced from bytes prepared per frame id
+length. ``engine_torque`` and ``gear`` are taken and dropped. What the node does beyond this
+(decoding, the estimator, encoding, diagnostics) is what the benchmark's ratios show.
 """
 
 from __future__ import annotations
@@ -12,23 +17,56 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.utilities import try_shutdown
-from tract_estimator_msgs.msg import TorqueCap, WheelSpeeds
 
-from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
+from tract_estimator.messages.cdr import encode
+from tract_estimator.messages.outputs import OUTPUTS
+from tract_estimator.ros.conversions import OUTPUT_MESSAGE_TYPES, RAW_INPUTS
+from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
+from tract_estimator.runtime import InputName
+
+_HEADER_FIXED = 16
+"""Encapsulation, ``sec``, ``nanosec`` and the frame id's length [bytes]."""
+
+
+def _tails(frame_id_size: int) -> list[bytes]:
+    """Each output's bytes after a frame id of ``frame_id_size`` bytes (NUL included)."""
+    frame_id = 'x' * (frame_id_size - 1)
+    tails = []
+    for output in OUTPUTS:
+        data = encode(output.layout, 0, frame_id, (0,) * sum(
+            field.count for field in output.layout.fields))
+        tails.append(data[_HEADER_FIXED + frame_id_size:])
+    return tails
 
 
 class Relay(Node):
-    """wheel_speeds in, torque_cap out, stamp copied."""
+    """wheel_speeds in, every output topic out with the header copied; the rest dropped."""
 
     def __init__(self) -> None:
-        """Create the subscription and the publisher."""
+        """Create the subscriptions and the publishers."""
         super().__init__('bench_relay')
-        self._publisher = self.create_publisher(TorqueCap, 'torque_cap', OUTPUT_QOS)
-        self.create_subscription(WheelSpeeds, 'wheel_speeds', self._relay, INPUT_QOS)
+        self._output_publishers = [self.create_publisher(OUTPUT_MESSAGE_TYPES[output.type_name],
+                                                  output.topic, OUTPUT_QOS).publish
+                            for output in OUTPUTS]
+        self._tails: dict[int, list[bytes]] = {}
+        for name, raw_input in RAW_INPUTS.items():
+            callback = self._relay if name is InputName.WHEEL_SPEEDS else self._drop
+            self.create_subscription(raw_input.message_type, str(name), callback, INPUT_QOS,
+                                     raw=True)
 
-    def _relay(self, msg: WheelSpeeds) -> None:
-        self._publisher.publish(TorqueCap(header=msg.header, max_torque_nm=0.0, active=False))
+    def _drop(self, data: bytes) -> None:
+        """Take an input and do nothing with it."""
+
+    def _relay(self, data: bytes) -> None:
+        size = int.from_bytes(data[12:_HEADER_FIXED], 'little')
+        if size < 1:
+            return
+        tails = self._tails.get(size)
+        if tails is None:
+            tails = self._tails[size] = _tails(size)
+        header = data[:_HEADER_FIXED + size]
+        for publish, tail in zip(self._output_publishers, tails, strict=True):
+            publish(header + tail)
 
 
 def main() -> int:
@@ -43,8 +81,8 @@ def main() -> int:
         pass
     finally:
         executor.shutdown()
-        Node.destroy_node(node)  # rclpy's own, unannotated: called on its class (pyproject.toml)
-        try_shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
     return 0
 
 

@@ -1,4 +1,8 @@
-"""The one table every benchmark contributes rows to: figure, baseline, ratio, target, result."""
+"""The one table every benchmark contributes rows to: figure, baseline, ratio, target, result.
+
+Benchmarks that repeat a measurement give the median in ``measured``, ``baseline`` and
+``ratio`` (the median of the per-repeat ratios) and the range of those ratios in ``spread``.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-COLUMNS = ('benchmark', 'measured', 'baseline', 'ratio', 'target', 'result')
+COLUMNS = ('benchmark', 'measured', 'baseline', 'ratio', 'spread', 'target', 'result')
 
 
 @dataclass(frozen=True, slots=True)
@@ -20,6 +24,7 @@ class Row:
         ratio: measured / baseline (or as the row states), NaN when it has none.
         target: The target in words ('' when the row only informs).
         passed: Whether the target is met; None when the row has no target.
+        spread: The range of the ratio over repeats, formatted ('' for one measurement).
     """
 
     name: str
@@ -28,18 +33,20 @@ class Row:
     ratio: float
     target: str = ''
     passed: bool | None = None
+    spread: str = ''
 
     def cells(self) -> tuple[str, ...]:
         """The row as table cells."""
         ratio = '' if math.isnan(self.ratio) else f'{self.ratio:.3g}x'
         result = {None: '', True: 'PASS', False: 'MISS'}[self.passed]
-        return (self.name, self.measured, self.baseline, ratio, self.target, result)
+        return (self.name, self.measured, self.baseline, ratio, self.spread, self.target,
+                result)
 
 
 def checked(name: str, measured: str, baseline: str, ratio: float, *, target: str,
-            test: Callable[[float], bool]) -> Row:
+            test: Callable[[float], bool], spread: str = '') -> Row:
     """A row whose ratio is judged by ``test`` (PASS or MISS)."""
-    return Row(name, measured, baseline, ratio, target, bool(test(ratio)))
+    return Row(name, measured, baseline, ratio, target, bool(test(ratio)), spread)
 
 
 def format_table(rows: Sequence[Row]) -> str:

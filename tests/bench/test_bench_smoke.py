@@ -32,7 +32,18 @@ EXPECTED_ROWS = (
     'node: latency 1 kHz max [us]',
     'node: CPU at 100 Hz [% of one core]',
     'node: CPU at 1 kHz [% of one core]',
+    'node: drops at 100 Hz',
     'node: drops at 1 kHz',
+    'profile 1 kHz: executor',
+    'profile 1 kHz: rclpy take',
+    'profile 1 kHz: node: convert in',
+    'profile 1 kHz: node: Estimator.on_wheel_speeds',
+    'profile 1 kHz: node: Estimator.on_engine_torque',
+    'profile 1 kHz: node: convert out',
+    'profile 1 kHz: node: publish',
+    'profile 1 kHz: node: rest',
+    'profile 1 kHz: middleware threads',
+    'profile 1 kHz: Estimator.on_wheel_speeds in the node [us per call]',
 )
 
 
@@ -41,7 +52,7 @@ def test_quick_run_prints_one_table(tmp_path: Path, ros_env: dict[str, str]) -> 
     repo_root = Path(__file__).resolve().parents[2]
     result = subprocess.run([sys.executable, '-m', 'bench', '--quick', '--build-dir',
                              str(tmp_path)], cwd=repo_root, env=ros_env, capture_output=True,
-                            text=True, timeout=90, check=False)
+                            text=True, timeout=150, check=False)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert 'cores; Python 3.11' in lines[0] and '; build: ' in lines[0]
@@ -64,5 +75,6 @@ def test_table_marks_targets() -> None:
                          Row('e', '5', '6 (f)', 2.0)])
     lines = text.splitlines()
     assert lines[2].rstrip(' |').endswith('PASS') and '0.5x' in lines[2]
+    assert Row('g', '1', '2', 0.5, spread='0.4-0.6x').cells()[4] == '0.4-0.6x'
     assert lines[3].rstrip(' |').endswith('MISS')
     assert lines[4].split('|')[-2].strip() == '' and '2x' in lines[4]
