@@ -99,10 +99,10 @@ def test_encoder_bytes_are_the_rclpy_messages_bytes(ros: Ros) -> None:
     assert wait_until(lambda: all(pub.get_subscription_count() for pub in publishers.values()))
     encoder = OutputEncoder()
     for record, frame_id in records:
-        for (topic, message), data in zip(output_messages(record, frame_id),
-                                          encoder.encode(record, frame_id), strict=True):
-            publishers[f'typed/{topic.topic}'].publish(message)
-            publishers[f'raw/{topic.topic}'].publish(data)
+        for (output, message), data in zip(output_messages(record, frame_id),
+                                           encoder.encode(record, frame_id), strict=True):
+            publishers[f'typed/{output.topic}'].publish(message)
+            publishers[f'raw/{output.topic}'].publish(data)
     assert wait_until(lambda: all(len(items) == len(records) for items in received.values()),
                       timeout_s=60.0)
     for output in OUTPUTS:

@@ -214,7 +214,11 @@ class TractEstimatorNode(TypedNode):
         return self._configuration.inputs
 
     def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
+        # The clock's rcl handle, which the TimeSource switches to sim time with use_sim_time:
+        # what Clock.now() reads, without the Time object it builds (~3 us, once per input).
+        clock = self.get_clock().handle
+        with clock:
+            return int(clock.get_now().nanoseconds)
 
     def _example_keys(self) -> list[str]:
         """The vehicle, drivetrain and road keys taken from the example car."""
