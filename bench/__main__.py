@@ -90,9 +90,11 @@ def run(sections: Sequence[str], *, quick: bool, build_dir: Path) -> list[Row]:
             PARAMS, slow_count=count, fast_count=count, repeats=repeats, log=_log))
     if 'profile' in sections:
         count = 300 if quick else 5000
-        _log(f'profile: the node in process at 1 kHz, {count} wheel speeds ...')
-        rows += node_profile.rows(node_profile.run_in_child(1000.0, count,
-                                                            warmup=100 if quick else 500))
+        warmup = 100 if quick else 500
+        _log(f'profile: the relay, then the node, in process at 1 kHz, {count} wheel speeds ...')
+        relay = node_profile.run_in_child(1000.0, count, warmup=warmup, target='relay')
+        node = node_profile.run_in_child(1000.0, count, warmup=warmup)
+        rows += node_profile.rows(node, relay)
     return rows
 
 

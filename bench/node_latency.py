@@ -18,8 +18,9 @@ whose cap never came back.
 
 A repeat measures the relay then the node (the node first on odd repeats, so that a drift of
 the machine's load does not always favour one), each at 100 Hz then at 1 kHz, each target in a
-ROS domain of its own with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Ratios are node over
-relay within one repeat; the table gives their median over the repeats and their range.
+ROS domain of its own with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and under a namespace of
+the run (:data:`NAMESPACE`). Ratios are node over relay within one repeat; the table gives
+their median over the repeats and their range.
 """
 
 from __future__ import annotations
@@ -48,6 +49,9 @@ DOMAINS = {'relay': 88, 'node': 89}
 """ROS domain of each target (and of the bench process while it measures it)."""
 FRAME_ID = 'base_link'
 TARGETS = ('relay', 'node')
+NAMESPACE = f'/bench_{os.getpid()}'
+"""Namespace of the target's topics: other processes on this machine that happen to use the
+same ROS domain (test suites use 1..101) neither feed the target nor answer the probe."""
 _CLOCK_TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 _STARTUP_TIMEOUT_S = 30.0
 _STAMP = struct.Struct('<iI')
@@ -149,10 +153,11 @@ def _cpu_ticks(pid: int) -> int:
 
 def _command(name: str, params_path: Path, cores: frozenset[int] | None) -> list[str]:
     if name == 'relay':
-        command = [sys.executable, '-m', 'bench.relay']
+        command = [sys.executable, '-m', 'bench.relay', '--ros-args']
     else:
         command = [sys.executable, '-m', 'tract_estimator.ros.node', '--executor', 'single',
                    '--ros-args', '--params-file', str(params_path)]
+    command += ['-r', f'__ns:={NAMESPACE}']
     taskset = shutil.which('taskset')
     if cores is not None and taskset is not None:
         command = [taskset, '-c', ','.join(map(str, sorted(cores))), *command]
@@ -190,7 +195,7 @@ class _Probe:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('bench_probe', context=self.context)
+        self.node = rclpy.create_node('bench_probe', namespace=NAMESPACE, context=self.context)
         self.publishers = {name: self.node.create_publisher(raw.message_type, str(name),
                                                             INPUT_QOS)
                            for name, raw in RAW_INPUTS.items()}
@@ -220,7 +225,7 @@ class _Probe:
 
     def _on_cap(self, data: bytes) -> None:
         now = time.perf_counter_ns()
-        sent = self.sent_ns.get(_stamp_ns(data))
+        sent = self.sent_ns.pop(_stamp_ns(data), None)  # each stamp counts once
         if sent is not None:
             self.latencies_ns.append(now - sent)
 

@@ -37,6 +37,7 @@ import os
 import statistics
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -200,60 +201,79 @@ class Profile:
     timing_us: float
 
 
+def _target(name: str) -> Any:
+    """The node under test, or the relay, built in this process."""
+    if name == 'relay':
+        from bench.relay import Relay
+
+        return Relay()
+    from tract_estimator.ros.node import TractEstimatorNode
+
+    return TractEstimatorNode()
+
+
+def _counted(counter: list[int], callback: Callable[..., Any]) -> Callable[..., Any]:
+    def count_one(*arguments: Any) -> Any:
+        counter[0] += 1
+        return callback(*arguments)
+    return count_one
+
+
 def _pin(cpu: int) -> None:
     if hasattr(os, 'sched_setaffinity') and len(os.sched_getaffinity(0)) > 1:
         os.sched_setaffinity(0, {cpu})
 
 
-def profile(rate_hz: float, count: int, *, warmup: int = 500) -> Profile:
-    """Run the node against the sender for ``warmup`` + ``count`` wheel-speed messages."""
+def profile(rate_hz: float, count: int, *, warmup: int = 500,
+            target: str = 'node') -> Profile:
+    """Run ``target`` (the node, or the relay) against the sender for ``warmup`` + ``count``."""
     os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     _pin(0)  # before rclpy starts its threads, so that they inherit the core
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
-    from tract_estimator.ros.node import TractEstimatorNode
-
     wrapper_ns = _wrapper_cost_ns()
     profiler = Profiler()
+    namespace = f'/bench_profile_{os.getpid()}'  # apart from other runs in this domain
     sender = subprocess.Popen(
         [sys.executable, '-m', 'bench.node_profile', '--sender', '--rate', str(rate_hz),
-         '--count', str(count + warmup)], cwd=Path.cwd(), stdout=subprocess.PIPE, text=True,
-        env=os.environ.copy())
+         '--count', str(count + warmup), '--namespace', namespace], cwd=Path.cwd(),
+        stdout=subprocess.PIPE, text=True, env=os.environ.copy())
     with _instrumented(profiler):
-        rclpy.init(args=['node_profile', '--ros-args', '--params-file', str(PARAMS)])
-        node = TractEstimatorNode()
+        rclpy.init(args=['node_profile', '--ros-args', '--params-file', str(PARAMS), '-r',
+                         f'__ns:={namespace}'])
+        node = _target(target)
+        taken = [0]
         for subscription in node.subscriptions:
-            subscription.callback = profiler.wrap(
-                f'callback {_topic_of_entity(subscription)}', subscription.callback)
+            topic = _topic_of_entity(subscription)
+            callback = profiler.wrap(f'callback {topic}', subscription.callback)
+            subscription.callback = _counted(taken, callback) if topic == 'wheel_speeds' else (
+                callback)
+        # Wakes the executor when the sender is done, also if inputs were lost.
+        finished = node.create_guard_condition(lambda: None)
+        watcher = threading.Thread(target=lambda: (sender.wait(), finished.trigger()),
+                                   daemon=True)
         executor = SingleThreadedExecutor()
         original_take = executor._take_subscription
         executor._take_subscription = profiler.wrap(  # type: ignore[method-assign]
             lambda sub: f'take {_topic_of_entity(sub)}', original_take)
         executor.add_node(node)
-        wheel_speeds = node.estimator.stats
-        from tract_estimator.runtime import InputName
-
-        def taken() -> int:
-            return wheel_speeds[InputName.WHEEL_SPEEDS].received
-
+        watcher.start()
         start_thread = start_process = start_steps = 0
         end_thread = end_process = end_steps = 0
         try:
             while sender.poll() is None:
-                # No timeout, as executor.spin(): a timeout adds a timer to every wait. The
-                # node's diagnostics timer wakes this loop once the sender has finished.
-                executor.spin_once()
-                if not profiler.recording and taken() >= warmup:
+                executor.spin_once()  # no timeout, as executor.spin(): no timer per wait
+                if not profiler.recording and taken[0] >= warmup:
                     profiler.reset()
                     profiler.recording = True
                     start_thread, start_process = time.thread_time_ns(), _cpu_ticks(os.getpid())
-                    start_steps = taken()
-                elif profiler.recording and taken() >= warmup + count:
+                    start_steps = taken[0]
+                elif profiler.recording and taken[0] >= warmup + count:
                     break
             end_thread, end_process = time.thread_time_ns(), _cpu_ticks(os.getpid())
-            end_steps = taken()
+            end_steps = taken[0]
             profiler.recording = False
             output, _ = sender.communicate(timeout=30.0)
         finally:
@@ -321,27 +341,31 @@ def per_call_us(result: Profile, stage: str) -> float:
     return result.per_step_us[stage] / calls if calls else float('nan')
 
 
-def rows(result: Profile) -> list[Row]:
-    """The breakdown as rows of the bench table: each stage's share of the spin thread."""
-    total = result.thread_cpu_us - result.timing_us
-    rate = result.rate_hz
+def rows(node: Profile, relay: Profile) -> list[Row]:
+    """The node's breakdown against the relay's, stage by stage, as rows of the bench table."""
+    rate = node.rate_hz
     label = f'{rate / 1000:g} kHz' if rate >= 1000 else f'{rate:g} Hz'
-    table = [Row(f'profile {label}: {name} [us per step]', f'{value:.1f}',
-                 f'{total:.1f} (spin thread)', value / total if total > 0 else float('nan'))
-             for name, value, _ in breakdown(result) if not name.startswith('spin thread')]
-    estimator = per_call_us(result, 'estimator on_wheel_speeds')
+    relay_stages = {name: value for name, value, _ in breakdown(relay)}
+    table = []
+    for name, value, _ in breakdown(node):
+        baseline = relay_stages[name]
+        table.append(Row(f'profile {label}: {name} [us per step]', f'{value:.1f}',
+                         f'{baseline:.1f} (relay)',
+                         value / baseline if baseline > 0.05 else float('nan')))
+    estimator = per_call_us(node, 'estimator on_wheel_speeds')
+    total = node.thread_cpu_us - node.timing_us
     table.append(Row(f'profile {label}: Estimator.on_wheel_speeds in the node [us per call]',
-                     f'{estimator:.1f}', f'{total:.1f} (spin thread per step)',
+                     f'{estimator:.1f}', f'{total:.1f} (node spin thread per step)',
                      estimator / total if total > 0 else float('nan')))
     return table
 
 
-def run_in_child(rate_hz: float, count: int, *, warmup: int) -> Profile:
+def run_in_child(rate_hz: float, count: int, *, warmup: int, target: str = 'node') -> Profile:
     """:func:`profile` in a fresh interpreter (it pins and initialises rclpy globally)."""
     completed = subprocess.run(
         [sys.executable, '-m', 'bench.node_profile', '--json', '--rate', str(rate_hz),
-         '--count', str(count), '--warmup', str(warmup)], cwd=ROOT, capture_output=True,
-        text=True, check=False, timeout=300)
+         '--count', str(count), '--warmup', str(warmup), '--target', target], cwd=ROOT,
+        capture_output=True, text=True, check=False, timeout=300)
     if completed.returncode != 0:
         raise RuntimeError(f'node profile failed: {completed.stderr.strip()}')
     return Profile(**json.loads(completed.stdout.strip().splitlines()[-1]))
@@ -362,7 +386,7 @@ def format_profile(result: Profile) -> str:
     return '\n'.join(lines)
 
 
-def _send(rate_hz: float, count: int) -> int:
+def _send(rate_hz: float, count: int, namespace: str) -> int:
     """The sender child: inputs as raw CDR, outputs counted; prints the counts as JSON."""
     _pin(1)
     import rclpy
@@ -385,7 +409,7 @@ def _send(rate_hz: float, count: int) -> int:
     )
 
     rclpy.init(args=['node_profile_sender'])
-    node = rclpy.create_node('node_profile_sender')
+    node = rclpy.create_node('node_profile_sender', namespace=namespace)
     inputs = qos_profile_sensor_data
     torque = node.create_publisher(EngineTorque, 'engine_torque', inputs)
     gear = node.create_publisher(GearState, 'gear', inputs)
@@ -445,13 +469,17 @@ def main(argv: list[str] | None = None) -> int:
                         help='wheel-speed messages before the measurement starts')
     parser.add_argument('--json', action='store_true',
                         help='print each profile as one line of JSON instead of a table')
+    parser.add_argument('--target', choices=('node', 'relay'), default='node',
+                        help='what to profile: the node (default) or the bench relay')
     parser.add_argument('--sender', action='store_true', help=argparse.SUPPRESS)
+    parser.add_argument('--namespace', default='', help=argparse.SUPPRESS)
     options = parser.parse_args(argv)
     rates = options.rate or [1000.0]
     if options.sender:
-        return _send(rates[0], options.count)
+        return _send(rates[0], options.count, options.namespace)
     for rate_hz in rates:
-        result = profile(rate_hz, options.count, warmup=options.warmup)
+        result = profile(rate_hz, options.count, warmup=options.warmup,
+                         target=options.target)
         if options.json:
             print(json.dumps(dataclasses.asdict(result)), flush=True)
         else:

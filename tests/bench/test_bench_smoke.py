@@ -42,6 +42,7 @@ EXPECTED_ROWS = (
     'profile 1 kHz: node: convert out',
     'profile 1 kHz: node: publish',
     'profile 1 kHz: node: rest',
+    'profile 1 kHz: spin thread CPU',
     'profile 1 kHz: middleware threads',
     'profile 1 kHz: Estimator.on_wheel_speeds in the node [us per call]',
 )
