@@ -183,25 +183,29 @@ class _Probe:
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
-        from tract_estimator_msgs.msg import TorqueCap, TractionState
+        from tract_estimator_msgs.msg import (
+            EngineTorque,
+            GearState,
+            TorqueCap,
+            TractionState,
+            WheelSpeeds,
+        )
 
         from tract_estimator.messages.cdr import LayoutCodec
         from tract_estimator.messages.layouts import LAYOUTS
-        from tract_estimator.messages.topics import TRACTION_STATE_TYPE
-        from tract_estimator.ros.conversions import RAW_INPUTS
+        from tract_estimator.messages.topics import INPUT_TOPICS, TRACTION_STATE_TYPE
         from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
-        from tract_estimator.runtime import InputName
 
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
         self.node = rclpy.create_node('bench_probe', namespace=NAMESPACE, context=self.context)
-        self.publishers = {name: self.node.create_publisher(raw.message_type, str(name),
-                                                            INPUT_QOS)
-                           for name, raw in RAW_INPUTS.items()}
-        self.codecs = {name: raw.codec for name, raw in RAW_INPUTS.items()}
+        types = {'engine_torque': EngineTorque, 'gear': GearState, 'wheel_speeds': WheelSpeeds}
+        self.publishers = {topic: self.node.create_publisher(message_type, topic, INPUT_QOS)
+                           for topic, message_type in types.items()}
+        self.codecs = {topic: LayoutCodec(LAYOUTS[INPUT_TOPICS[topic]]) for topic in types}
         self.state_codec = LayoutCodec(LAYOUTS[TRACTION_STATE_TYPE])
-        self.speeds_pub = self.publishers[InputName.WHEEL_SPEEDS]
+        self.speeds_pub = self.publishers['wheel_speeds']
         reliable_deep = OUTPUT_QOS.__class__(history=OUTPUT_QOS.history, depth=1000,
                                              reliability=OUTPUT_QOS.reliability,
                                              durability=OUTPUT_QOS.durability)
@@ -241,13 +245,11 @@ class _Probe:
 
     def run(self, rate_hz: float, count: int) -> tuple[int, list[int]]:
         """Publish ``count`` wheel speeds at ``rate_hz``; sent count and latencies [ns]."""
-        from tract_estimator.runtime import InputName
-
-        torque_codec = self.codecs[InputName.ENGINE_TORQUE]
-        gear_codec = self.codecs[InputName.GEAR]
-        speeds_codec = self.codecs[InputName.WHEEL_SPEEDS]
-        torque_pub = self.publishers[InputName.ENGINE_TORQUE].publish
-        gear_pub = self.publishers[InputName.GEAR].publish
+        torque_codec = self.codecs['engine_torque']
+        gear_codec = self.codecs['gear']
+        speeds_codec = self.codecs['wheel_speeds']
+        torque_pub = self.publishers['engine_torque'].publish
+        gear_pub = self.publishers['gear'].publish
         speeds_pub = self.speeds_pub.publish
         self.sent_ns.clear()
         self.latencies_ns = []

@@ -17,12 +17,12 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
 from tract_estimator.messages.cdr import encode
 from tract_estimator.messages.outputs import OUTPUTS
-from tract_estimator.ros.conversions import OUTPUT_MESSAGE_TYPES, RAW_INPUTS
+from tract_estimator.ros.conversions import OUTPUT_MESSAGE_TYPES
 from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
-from tract_estimator.runtime import InputName
 
 _HEADER_FIXED = 16
 """Encapsulation, ``sec``, ``nanosec`` and the frame id's length [bytes]."""
@@ -49,10 +49,10 @@ class Relay(Node):
                                                   output.topic, OUTPUT_QOS).publish
                             for output in OUTPUTS]
         self._tails: dict[int, list[bytes]] = {}
-        for name, raw_input in RAW_INPUTS.items():
-            callback = self._relay if name is InputName.WHEEL_SPEEDS else self._drop
-            self.create_subscription(raw_input.message_type, str(name), callback, INPUT_QOS,
-                                     raw=True)
+        for message_type, topic, callback in (
+                (EngineTorque, 'engine_torque', self._drop), (GearState, 'gear', self._drop),
+                (WheelSpeeds, 'wheel_speeds', self._relay)):
+            self.create_subscription(message_type, topic, callback, INPUT_QOS, raw=True)
 
     def _drop(self, data: bytes) -> None:
         """Take an input and do nothing with it."""
