@@ -194,7 +194,7 @@ class _Probe:
         from tract_estimator.messages.cdr import LayoutCodec
         from tract_estimator.messages.layouts import LAYOUTS
         from tract_estimator.messages.topics import INPUT_TOPICS, TRACTION_STATE_TYPE
-        from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
+        from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
 
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain_id,

@@ -232,6 +232,7 @@ def profile(rate_hz: float, count: int, *, warmup: int = 500,
     _pin(0)  # before rclpy starts its threads, so that they inherit the core
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.utilities import try_shutdown
 
     wrapper_ns = _wrapper_cost_ns()
     profiler = Profiler()
@@ -281,7 +282,7 @@ def profile(rate_hz: float, count: int, *, warmup: int = 500,
                 sender.kill()
             executor.shutdown()
             node.destroy_node()
-            rclpy.try_shutdown()
+            try_shutdown()
     steps = max(1, end_steps - start_steps)
     thread_us = (end_thread - start_thread) / 1e3 / steps
     process_us = (end_process - start_process) / _CLOCK_TICKS_PER_S * 1e6 / steps
@@ -392,6 +393,7 @@ def _send(rate_hz: float, count: int, namespace: str) -> int:
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+    from rclpy.utilities import try_shutdown
     from tract_estimator_msgs.msg import (
         EngineTorque,
         FrictionEstimate,
@@ -453,7 +455,7 @@ def _send(rate_hz: float, count: int, namespace: str) -> int:
     print(json.dumps(received), flush=True)
     executor.shutdown()
     node.destroy_node()
-    rclpy.try_shutdown()
+    try_shutdown()
     return 0
 
 

@@ -17,12 +17,13 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.utilities import try_shutdown
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
 from tract_estimator.messages.cdr import encode
 from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.ros.conversions import OUTPUT_MESSAGE_TYPES
-from tract_estimator.ros.node import INPUT_QOS, OUTPUT_QOS
+from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
 
 _HEADER_FIXED = 16
 """Encapsulation, ``sec``, ``nanosec`` and the frame id's length [bytes]."""
@@ -81,8 +82,8 @@ def main() -> int:
         pass
     finally:
         executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        Node.destroy_node(node)  # rclpy's own, unannotated: called on its class (pyproject.toml)
+        try_shutdown()
     return 0
 
 
