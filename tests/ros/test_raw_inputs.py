@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
 from tract_estimator.messages.cdr import (
@@ -13,7 +17,7 @@ from tract_estimator.messages.cdr import (
     encode_wheel_quad,
 )
 from tract_estimator.ros import conversions
-from tract_estimator.ros.conversions import RAW_INPUTS, InputDecodeError
+from tract_estimator.ros.conversions import RAW_INPUTS, InputDecodeError, wheel_speed_sample
 from tract_estimator.ros.node import TractEstimatorNode
 from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
 
@@ -100,3 +104,53 @@ def test_node_answers_declined_bytes_and_counts_garbage(ros: Ros) -> None:
     assert again[0].front_left == loads.front_left
     assert node._diagnostics.callback_errors == 1
     assert node.estimator.stats[InputName.WHEEL_SPEEDS].received == 2
+
+
+def test_a_stamp_before_1970_is_answered_as_rclpy_messages_were(ros: Ros) -> None:
+    """A negative stamp (sec -1) is read by rclpy and the outputs carry it, as before raw CDR."""
+    node, probe = _start(ros)
+    stamp_ns = -1_000  # sec -1, nanosec 999_999_000
+    codec = RAW_INPUTS[InputName.WHEEL_SPEEDS].codec
+    data = codec.encode(stamp_ns, 'odom', SPEEDS, check_stamp=False)
+    assert codec.decode_fields(data) is None  # not a ROS Time: left to rclpy
+    probe.speeds_pub.publish(data)
+    outputs = probe.wait_outputs(stamp_ns)
+    assert {(msg.header.stamp.sec, msg.header.stamp.nanosec) for msg in outputs} == {
+        (-1, 999_999_000)}
+    state = outputs[1]
+    assert state.status != 0  # no torque or gear yet: STALE
+    assert node._diagnostics.callback_errors == 0
+
+
+@settings(max_examples=300, deadline=None)
+@given(frame_id=st.text(max_size=12), values=st.tuples(*[st.floats(allow_nan=False)] * 4),
+       stamp_ns=st.integers(min_value=0, max_value=2**31 * 10**9 - 1),
+       cut=st.integers(min_value=-8, max_value=8), flips=st.lists(
+           st.tuples(st.integers(min_value=0, max_value=80), st.integers(1, 255)), max_size=3))
+def test_raw_sample_is_the_typed_sample_on_any_bytes(frame_id: str,
+                                                    values: tuple[float, float, float, float],
+                                                    stamp_ns: int, cut: int,
+                                                    flips: list[tuple[int, int]]) -> None:
+    """On damaged WheelSpeeds bytes: the sample and frame id rclpy's message gives, or an error.
+
+    The error comes exactly when rclpy cannot read the bytes either.
+    """
+    data = bytearray(encode_wheel_quad(stamp_ns, frame_id, values))
+    for position, mask in flips:
+        if position < len(data):
+            data[position] ^= mask
+    damaged = bytes(data[:cut] if cut < 0 else data + b'\x00' * cut)
+    raw = RAW_INPUTS[InputName.WHEEL_SPEEDS]
+    try:
+        message = deserialize_message(damaged, raw.message_type)
+    except Exception:  # noqa: BLE001 -- whatever rclpy raises, ours must refuse too
+        with pytest.raises(InputDecodeError):
+            raw.to_sample(damaged, 42)
+        return
+    sample, frame = raw.to_sample(damaged, 42)
+    expected = wheel_speed_sample(message, 42)
+    assert isinstance(sample, WheelSpeedSample)
+    assert frame == message.header.frame_id
+    assert sample.stamp_ns == expected.stamp_ns
+    assert [struct.pack('<d', value) for value in sample.wheel_speeds_radps] == [
+        struct.pack('<d', value) for value in expected.wheel_speeds_radps]

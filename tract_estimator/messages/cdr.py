@@ -162,9 +162,10 @@ class LayoutCodec:
         the alignment padding, and after the last field up to three bytes that pad the message
         to a multiple of 4 (what rmw_fastrtps delivers), or as many as the encapsulation
         options announce (XTypes 1.3, 7.6.3.1.2). None for anything else: another
-        encapsulation, a length that does not match, a frame id without its NUL, with a NUL
-        inside or not UTF-8, a stamp that is not a valid ROS Time, so that the caller can hand
-        such bytes to a general decoder (and keep its behaviour and its error message).
+        encapsulation, a length that does not match, a frame id without its NUL or not UTF-8,
+        a stamp that is not a valid ROS Time, so that the caller can hand such bytes to a
+        general decoder (and keep its behaviour and its error message). A NUL inside the frame
+        id is kept (``mcap_ros2`` keeps it; rclpy cuts the frame id there).
         """
         length = len(data)
         if length < _HEAD_SIZE or data[0] != 0 or data[1] != 1 or data[2] != 0:
@@ -186,11 +187,10 @@ class LayoutCodec:
         if not (padding == options if options else
                 padding == 0 or (0 < padding < 4 and length % 4 == 0)):
             return None
-        frame_id_bytes = data[_HEAD_SIZE:start - 1]
-        if data[start - 1] != 0 or 0 in frame_id_bytes:
+        if data[start - 1] != 0:
             return None
         try:
-            frame_id = frame_id_bytes.decode('utf-8')
+            frame_id = data[_HEAD_SIZE:start - 1].decode('utf-8')
         except UnicodeDecodeError:
             return None
         return sec * _NS_PER_S + nanosec, frame_id, unpacker.unpack_from(data, start)

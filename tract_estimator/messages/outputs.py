@@ -209,19 +209,29 @@ class OutputEncoder:
 
     Args:
         outputs: The topics, in publishing order.
+        check_stamps: Refuse a stamp that is not a valid ROS Time (StampRangeError), as
+            :func:`~tract_estimator.messages.cdr.encode` does. False writes it as rclpy's
+            messages would (:meth:`~tract_estimator.messages.cdr.LayoutCodec.encode`): the
+            node, which publishes what the stamp of its input makes of it.
     """
 
-    __slots__ = ('_plans', 'outputs')
+    __slots__ = ('_check_stamps', '_plans', 'outputs')
 
-    def __init__(self, outputs: Sequence[OutputTopic] = OUTPUTS) -> None:
+    def __init__(self, outputs: Sequence[OutputTopic] = OUTPUTS, *,
+                 check_stamps: bool = True) -> None:
         """Precompile each topic's getters; structs come with the first frame id."""
         self.outputs = tuple(outputs)
+        self._check_stamps = check_stamps
         self._plans = tuple((LayoutCodec(output.layout).encode, _parts(output))
                             for output in self.outputs)
 
     def encode(self, record: OutputRecord, frame_id: str) -> list[bytes]:
-        """Each topic's message for ``record``, stamped with its stamp and ``frame_id``."""
-        stamp = record.stamp_ns
+        """Each topic's message for ``record``, stamped with its stamp and ``frame_id``.
+
+        Raises:
+            StampRangeError: With ``check_stamps``, the record's stamp is not a ROS Time.
+        """
+        stamp, check = record.stamp_ns, self._check_stamps
         encoded = []
         for encode_one, parts in self._plans:
             if len(parts) == 1:
@@ -230,7 +240,7 @@ class OutputEncoder:
                 values = ()
                 for part in parts:
                     values += part(record)
-            encoded.append(encode_one(stamp, frame_id, values))
+            encoded.append(encode_one(stamp, frame_id, values, check_stamp=check))
         return encoded
 
 

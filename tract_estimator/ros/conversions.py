@@ -6,8 +6,9 @@ at zero gets the receipt time instead (``receipt_ns``, the node clock: sim time 
 
 The node takes its inputs as serialized CDR (:data:`RAW_INPUTS`): the fixed layouts of
 :mod:`tract_estimator.messages.cdr` read them with one ``struct`` call, and bytes those do not
-accept (another encapsulation, trailing data) go through rclpy's ``deserialize_message`` and
-the message conversions below, so that any message rclpy reads gives the same sample. It
+accept (another encapsulation, trailing data, a NUL inside the frame id, a stamp that is not a
+ROS Time) go through rclpy's ``deserialize_message`` and the message conversions below, so
+that any message rclpy reads gives the same sample. It
 publishes the outputs' CDR bytes (:class:`tract_estimator.messages.outputs.OutputEncoder`, the
 bytes offline replay writes). The rclpy output messages (:func:`output_messages`) are built from
 the same table, :data:`tract_estimator.messages.outputs.OUTPUTS`.
@@ -168,7 +169,7 @@ class RawInput:
             InputDecodeError: Neither can read ``data`` as a message of this type.
         """
         decoded = self.codec.decode_fields(data)
-        if decoded is not None:
+        if decoded is not None and '\x00' not in decoded[1]:  # rclpy cuts at a NUL: its way
             stamp_ns, frame_id, values = decoded
             return self.from_values(stamp_ns or receipt_ns, values), frame_id
         try:

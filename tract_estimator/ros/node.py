@@ -163,8 +163,9 @@ class TractEstimatorNode(TypedNode):
             period_start_ns=self._now_ns())
 
         # In OUTPUTS order: the cap first, it is what a torque controller waits for. They
-        # are published as CDR bytes: the bytes rclpy's messages would give.
-        self._output_encoder = OutputEncoder(OUTPUTS)
+        # are published as CDR bytes: the bytes rclpy's messages would give. Stamps
+        # unchecked: an input stamped before 1970 gets outputs stamped so, as rclpy's did.
+        self._output_encoder = OutputEncoder(OUTPUTS, check_stamps=False)
         self._output_publishers = [
             self.create_publisher(OUTPUT_MESSAGE_TYPES[output.type_name], output.topic,
                                   OUTPUT_QOS).publish
