@@ -24,9 +24,10 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from tract_estimator.bag.mcap_bag import BagReader
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
-from tract_estimator.messages.layouts import MessageLayout
+from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
 from tract_estimator.messages.outputs import OUTPUTS, OutputEncoder
-from tract_estimator.replay.conversions import INPUT_LAYOUTS, input_from_cdr
+from tract_estimator.messages.topics import INPUT_TOPICS
+from tract_estimator.replay.conversions import input_from_cdr
 from tract_estimator.replay.golden import read_expectation
 from tract_estimator.ros.conversions import OUTPUT_MESSAGE_TYPES, output_messages
 from tract_estimator.runtime import (
@@ -57,8 +58,8 @@ def _records(name: str) -> list[tuple[OutputRecord, str]]:
     with BagReader(REPO_ROOT / 'bags' / f'{name}.mcap') as reader:
         for message in reader.messages(list(topics)):
             input_name = topics[message.channel.topic]
-            decoded = input_from_cdr(input_name, INPUT_LAYOUTS[input_name], message.data,
-                                     message.log_time_ns)
+            decoded = input_from_cdr(input_name, LAYOUTS[INPUT_TOPICS[input_name.value]],
+                                     message.data, message.log_time_ns)
             assert decoded is not None
             sample = decoded.sample
             if isinstance(sample, WheelSpeedSample):

@@ -4,14 +4,15 @@ Stamps are integer nanoseconds on the estimator side. A publisher that leaves it
 at zero gets the receipt time instead (``receipt_ns``, the node clock: sim time when
 ``use_sim_time`` is set), so that timeouts still work for such inputs.
 
-The node takes its inputs as serialized CDR (:data:`RAW_INPUTS`): the fixed layouts of
+The node takes the inputs in the estimator's own types as serialized CDR (:data:`RAW_INPUTS`;
+standard types come as rclpy messages, for their adapters): the fixed layouts of
 :mod:`tract_estimator.messages.cdr` read them with one ``struct`` call, and bytes those do not
 accept (another encapsulation, trailing data, a NUL inside the frame id, a stamp that is not a
 ROS Time) go through rclpy's ``deserialize_message`` and the message conversions below, so
-that any message rclpy reads gives the same sample. It
-publishes the outputs' CDR bytes (:class:`tract_estimator.messages.outputs.OutputEncoder`, the
-bytes offline replay writes). The rclpy output messages (:func:`output_messages`) are built from
-the same table, :data:`tract_estimator.messages.outputs.OUTPUTS`.
+that any message rclpy reads gives the same sample. It publishes the outputs' CDR bytes
+(:class:`tract_estimator.messages.outputs.OutputEncoder`, the bytes offline replay writes).
+The rclpy output messages (:func:`output_messages`) are built from the same table,
+:data:`tract_estimator.messages.outputs.OUTPUTS`.
 """
 
 from __future__ import annotations
