@@ -25,6 +25,7 @@ their median over the repeats and their range.
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import signal
@@ -191,7 +192,7 @@ class _Probe:
             WheelSpeeds,
         )
 
-        from tract_estimator.messages.cdr import LayoutCodec
+        from tract_estimator.messages.cdr import decode, encode
         from tract_estimator.messages.layouts import LAYOUTS
         from tract_estimator.messages.topics import INPUT_TOPICS, TRACTION_STATE_TYPE
         from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
@@ -203,8 +204,14 @@ class _Probe:
         types = {'engine_torque': EngineTorque, 'gear': GearState, 'wheel_speeds': WheelSpeeds}
         self.publishers = {topic: self.node.create_publisher(message_type, topic, INPUT_QOS)
                            for topic, message_type in types.items()}
-        self.codecs = {topic: LayoutCodec(LAYOUTS[INPUT_TOPICS[topic]]) for topic in types}
-        self.state_codec = LayoutCodec(LAYOUTS[TRACTION_STATE_TYPE])
+        # The module's encode and decode only, which every version of the package has: the
+        # same bench measures the node before raw CDR.
+        self.encode, self.layouts = encode, {topic: LAYOUTS[INPUT_TOPICS[topic]]
+                                             for topic in types}
+        state = LAYOUTS[TRACTION_STATE_TYPE]
+        self.decode_state = functools.partial(decode, state)
+        self.state_size = len(encode(state, 0, FRAME_ID, (0,) * sum(
+            field.count for field in state.fields)))
         self.speeds_pub = self.publishers['wheel_speeds']
         reliable_deep = OUTPUT_QOS.__class__(history=OUTPUT_QOS.history, depth=1000,
                                              reliability=OUTPUT_QOS.reliability,
@@ -234,8 +241,9 @@ class _Probe:
             self.latencies_ns.append(now - sent)
 
     def _on_state(self, data: bytes) -> None:
-        decoded = self.state_codec.decode_fields(data)
-        if decoded is not None and decoded[2][-1] == 0:  # status, the last field: OK
+        # Without the padding to 4 that DDS adds (a strict decoder would decline it).
+        decoded = self.decode_state(data[:self.state_size])
+        if decoded is not None and decoded[1][-1] == 0:  # status, the last field: OK
             self.ok_states += 1
 
     def matched(self) -> bool:
@@ -245,9 +253,9 @@ class _Probe:
 
     def run(self, rate_hz: float, count: int) -> tuple[int, list[int]]:
         """Publish ``count`` wheel speeds at ``rate_hz``; sent count and latencies [ns]."""
-        torque_codec = self.codecs['engine_torque']
-        gear_codec = self.codecs['gear']
-        speeds_codec = self.codecs['wheel_speeds']
+        encode, layouts = self.encode, self.layouts
+        torque_layout, gear_layout = layouts['engine_torque'], layouts['gear']
+        speeds_layout = layouts['wheel_speeds']
         torque_pub = self.publishers['engine_torque'].publish
         gear_pub = self.publishers['gear'].publish
         speeds_pub = self.speeds_pub.publish
@@ -265,9 +273,9 @@ class _Probe:
             stamp = max(time.time_ns(), last_stamp + 1)
             last_stamp = stamp
             if index % side_every == 0:
-                torque_pub(torque_codec.encode(stamp, FRAME_ID, (120.0,)))
-                gear_pub(gear_codec.encode(stamp, FRAME_ID, (2,)))
-            data = speeds_codec.encode(stamp, FRAME_ID, (40.0, 40.1, 41.5, 41.8))
+                torque_pub(encode(torque_layout, stamp, FRAME_ID, (120.0,)))
+                gear_pub(encode(gear_layout, stamp, FRAME_ID, (2,)))
+            data = encode(speeds_layout, stamp, FRAME_ID, (40.0, 40.1, 41.5, 41.8))
             self.sent_ns[stamp] = time.perf_counter_ns()
             speeds_pub(data)
         time.sleep(0.5)  # stragglers

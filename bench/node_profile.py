@@ -14,8 +14,8 @@ Before the node is built, wrappers are put around what it calls per message:
 * ``Estimator.on_wheel_speeds``, ``on_engine_torque`` and ``on_gear``,
 * ``Publisher.publish`` (for a message: conversion to C and serialisation, then the write;
   for bytes: the write),
-* the node's conversions in and out: the raw node's ``INPUT_SUBSCRIPTIONS`` ``to_sample``
-  and ``OutputEncoder.encode``, or the typed node's ``torque_sample``, ``gear_sample``,
+* the node's conversions in and out: the raw node's ``RawInput.to_sample`` and
+  ``OutputEncoder.encode``, or the typed node's ``torque_sample``, ``gear_sample``,
   ``wheel_speed_sample`` and ``output_messages`` (whichever the node module has: the same
   script profiles the node before and after raw CDR).
 
@@ -143,6 +143,7 @@ def _instrumented(profiler: Profiler) -> Iterator[None]:
     """Class- and module-level wrappers in place; removed on exit."""
     from rclpy.publisher import Publisher
 
+    import tract_estimator.ros.conversions as conversions
     import tract_estimator.ros.node as node_module
     from tract_estimator.runtime import Estimator
 
@@ -159,23 +160,17 @@ def _instrumented(profiler: Profiler) -> Iterator[None]:
                 for method in ('on_wheel_speeds', 'on_engine_torque', 'on_gear')]
     patches += [(node_module, name, stage) for name, stage in TYPED_CONVERSIONS.items()
                 if hasattr(node_module, name)]
-    subscriptions = getattr(node_module, 'INPUT_SUBSCRIPTIONS', None)
-    if subscriptions is not None:
+    raw_input = getattr(conversions, 'RawInput', None)
+    if raw_input is not None:  # the raw node: bound at construction, after these patches
         from tract_estimator.messages.outputs import OutputEncoder
 
+        patches.append((raw_input, 'to_sample', 'convert in'))
         patches.append((OutputEncoder, 'encode', 'convert out'))
-        patches.append((node_module, 'INPUT_SUBSCRIPTIONS', None))
     saved = [(owner, name, owner.__dict__[name] if isinstance(owner, type)
               else getattr(owner, name)) for owner, name, _ in patches]
     try:
         for (owner, name, stage), (_, _, original) in zip(patches, saved, strict=True):
-            if name == 'INPUT_SUBSCRIPTIONS':  # bound methods, captured at import
-                setattr(owner, name, tuple(
-                    dataclasses.replace(item, to_sample=profiler.wrap('convert in',
-                                                                      item.to_sample))
-                    for item in original))
-            else:
-                setattr(owner, name, profiler.wrap(stage, original))
+            setattr(owner, name, profiler.wrap(stage, original))
         yield
     finally:
         for owner, name, original in saved:
