@@ -115,8 +115,11 @@ def test_ctrl_c_leaves_readable_tables_and_resume_completes(cluster: FleetCluste
     """SIGINT mid-run: exit 130, tables of what finished, no worker left; --resume finishes."""
     folder = tmp_path / 'bags'
     folder.mkdir()
-    write_bag(folder / 'bag_00.mcap', duration_s=30.0)
-    for index in range(1, 12):
+    # Enough work that the run is still going when the first part file (written every 2 s)
+    # appears: the compiled replay takes a 60 s bag in ~0.2 s.
+    count = 40
+    write_bag(folder / 'bag_00.mcap', duration_s=60.0)
+    for index in range(1, count):
         shutil.copyfile(folder / 'bag_00.mcap', folder / f'bag_{index:02d}.mcap')
     out = tmp_path / 'out'
     process = subprocess.Popen([*TRACT, 'fleet', folder, '--params', PARAMS, '--out', out,
@@ -139,7 +142,7 @@ def test_ctrl_c_leaves_readable_tables_and_resume_completes(cluster: FleetCluste
     assert not [(worker.pid, worker.cmdline()) for worker in alive
                 if worker.status() != psutil.STATUS_ZOMBIE]
     table = pq.read_table(out / 'bags.parquet')
-    assert 0 < table.num_rows < 12
+    assert 0 < table.num_rows < count
     assert not any(table.column('error').to_pylist())
     assert '(interrupted)' in stdout
     resumed = tract('fleet', folder, '--params', PARAMS, '--out', out, '--resume',
@@ -147,5 +150,5 @@ def test_ctrl_c_leaves_readable_tables_and_resume_completes(cluster: FleetCluste
     assert resumed.returncode == 0, resumed.stderr
     assert f'({table.num_rows} already done)' in resumed.stdout
     complete = pq.read_table(out / 'bags.parquet').to_pylist()
-    assert len(complete) == 12
-    assert len({row['min_margin'] for row in complete}) == 1  # twelve copies of one bag
+    assert len(complete) == count
+    assert len({row['min_margin'] for row in complete}) == 1  # copies of one bag
