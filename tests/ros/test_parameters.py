@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 from rcl_interfaces.msg import ParameterType, SetParametersResult
 from rcl_interfaces.srv import SetParameters
+from rclpy.node import Node
 from rclpy.parameter import Parameter
 from tract_estimator_msgs.msg import TractionState
 
@@ -31,9 +32,11 @@ from tract_estimator.core.ranges import (
 from tract_estimator.ros.node import TractEstimatorNode, parameter_source, startup_line
 from tract_estimator.ros.parameters import (
     NODE_PARAMETERS,
+    OVERRIDES_ATTRIBUTE,
     ConfigurationError,
     configuration_from_flat,
     descriptor,
+    given_parameters,
 )
 from tract_estimator.runtime import Estimator, EstimatorSettings, InputName
 
@@ -320,3 +323,34 @@ def test_a_second_node_of_the_same_name_is_seen(ros: Ros) -> None:
     assert wait_until(lambda: first.same_name_count() == 2)
     assert second.same_name_count() == 2
     assert other.same_name_count() == 1
+
+
+def test_given_parameters_reads_the_start_up_overrides(ros: Ros) -> None:
+    """The file's and -p's values, by name: what rclpy's private attribute holds today."""
+    ros.init(['test', '--ros-args', '--params-file', str(RWD_CONFIG),
+              '-p', 'vehicle.mass_kg:=1234.5'])
+    node = Node('given_parameters_probe', context=ros.context,
+                allow_undeclared_parameters=False)
+    try:
+        given = given_parameters(node)
+        assert given['vehicle.mass_kg'].value == 1234.5
+        assert given['vehicle.mass_kg'].type_ == Parameter.Type.DOUBLE
+        assert 'drivetrain.layout' in given
+    finally:
+        node.destroy_node()
+
+
+def test_given_parameters_fails_loudly_when_rclpy_changes(ros: Ros) -> None:
+    """An rclpy without the attribute (or with another type there): an error naming it."""
+    ros.init(['test'])
+    node = Node('given_parameters_changed', context=ros.context)
+    try:
+        delattr(node, OVERRIDES_ATTRIBUTE)
+        with pytest.raises(RuntimeError, match=r'rclpy 7\.\d+\.\d+: Node\._parameter_overrides '
+                                               r'is not a mapping of Parameter \(found NoneType'):
+            given_parameters(node)
+        setattr(node, OVERRIDES_ATTRIBUTE, {'vehicle.mass_kg': 1500.0})
+        with pytest.raises(RuntimeError, match='found dict'):
+            given_parameters(node)
+    finally:
+        node.destroy_node()

@@ -40,7 +40,6 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     ParameterType,
 )
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -51,7 +50,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from rclpy.utilities import ok, remove_ros_args
+from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
@@ -67,8 +66,9 @@ from tract_estimator.can.database import one_line
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.ros import stop_signals
 from tract_estimator.ros.can_bridge_diagnostics import BridgeDiagnostics, BridgeSnapshot
-from tract_estimator.ros.executors import make_executor, shutdown_context
+from tract_estimator.ros.executors import make_executor, shutdown_context, spin_until_stopped
 from tract_estimator.ros.node_base import TypedNode
+from tract_estimator.ros.parameters import given_parameters
 from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
 
 if TYPE_CHECKING:
@@ -165,7 +165,7 @@ def _descriptor(spec: BridgeParameter) -> ParameterDescriptor:
 
 def _declare(node: Node) -> tuple[dict[str, Any], list[str]]:
     """Declare every bridge parameter; return the values and the problems."""
-    overrides: dict[str, Parameter] = getattr(node, '_parameter_overrides', {})
+    overrides = given_parameters(node)
     values: dict[str, Any] = {}
     problems: list[str] = []
     for spec in BRIDGE_PARAMETERS:
@@ -448,14 +448,7 @@ def _run(prog: str, arguments: list[str]) -> int:
     executor = make_executor()
     executor.add_node(node)
     try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        # rclpy's signal handler shuts the context down; an executor caught between two
-        # waits then fails to build its wait set: the shutdown asked for.
-        if ok():
-            raise
+        spin_until_stopped(executor)
     finally:
         node.stop_reading()
         executor.shutdown()

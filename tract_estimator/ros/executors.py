@@ -7,15 +7,23 @@ collected. The class default here lets such a half-built executor go silently.
 
 rclpy's own signal handler shuts the default context down from its signal thread while the main
 thread handles the same signal: :func:`shutdown_context` is ``try_shutdown`` that accepts losing
-that race ("rcl_shutdown already called") instead of ending the process with a traceback.
+that race ("rcl_shutdown already called") instead of ending the process with a traceback, and
+:func:`spin_until_stopped` accepts the same for an executor caught between two waits. Both
+catch ``Exception`` and re-raise it while the context still runs, rather than import rclpy's
+``RCLError`` from its private ``_rclpy_pybind11`` module.
 """
 
 from __future__ import annotations
 
-from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import (
+    Executor,
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.utilities import ok, try_shutdown
 
-__all__ = ['EXECUTOR_KINDS', 'make_executor', 'shutdown_context']
+__all__ = ['EXECUTOR_KINDS', 'make_executor', 'shutdown_context', 'spin_until_stopped']
 
 EXECUTOR_KINDS = ('single', 'multi')
 """The node's ``--executor`` choices: SingleThreadedExecutor (the default) or Multi."""
@@ -46,5 +54,21 @@ def shutdown_context() -> None:
     try:
         try_shutdown()
     except Exception:  # rclpy raises its RCLError, a private type, here
+        if ok():
+            raise
+
+
+def spin_until_stopped(executor: Executor) -> None:
+    """Spin ``executor`` until a stop signal, an external shutdown or the context's shutdown.
+
+    rclpy's SIGINT handler shuts the context down from its own thread; an executor caught
+    between two waits then fails to build its wait set (RCLError). That is the shutdown asked
+    for: only an error raised while the context still runs is re-raised.
+    """
+    try:
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
         if ok():
             raise

@@ -43,7 +43,6 @@ from typing import TYPE_CHECKING, Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
 from rclpy.executors import ExternalShutdownException
@@ -66,7 +65,12 @@ from tract_estimator.ros.conversions import (
     message_class,
 )
 from tract_estimator.ros.diagnostics import TractionDiagnostics
-from tract_estimator.ros.executors import EXECUTOR_KINDS, make_executor, shutdown_context
+from tract_estimator.ros.executors import (
+    EXECUTOR_KINDS,
+    make_executor,
+    shutdown_context,
+    spin_until_stopped,
+)
 from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.ros.parameters import (
     EXAMPLE_VEHICLE_HINT,
@@ -545,14 +549,7 @@ def _run(prog: str, arguments: list[str]) -> int:
     executor = make_executor(options.executor)
     executor.add_node(node)
     try:
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RCLError:
-        # rclpy's SIGINT handler shuts the context down; an executor caught between two waits
-        # then fails to build its wait set. That is the shutdown asked for, not an error.
-        if ok():
-            raise
+        spin_until_stopped(executor)
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -177,12 +177,37 @@ def declare_node_parameters(node: Node) -> list[str]:
     return problems
 
 
+OVERRIDES_ATTRIBUTE = '_parameter_overrides'
+"""rclpy's private ``Node`` attribute holding the overrides (rclpy 7.1.6); no public API has
+them. :func:`given_parameters` is the package's only reader of it."""
+
+
 def given_parameters(node: Node) -> Mapping[str, Parameter]:
-    """The overrides ``node`` was started with (``--params-file``, ``-p``), by name."""
-    # rclpy keeps the overrides only in this attribute; without it a typo in the file (say
-    # vehicle.mass) would silently leave the default in force.
-    overrides: Mapping[str, Parameter] = getattr(node, '_parameter_overrides', {})
+    """The overrides ``node`` was started with (``--params-file``, ``-p``), by name.
+
+    rclpy keeps them only in a private attribute; without them a typo in the file (say
+    ``vehicle.mass``) would silently leave the default in force. Raises RuntimeError, naming
+    rclpy's version, if the attribute is gone or changed its type (an rclpy upgrade), rather
+    than let every key pass unchecked.
+    """
+    overrides = getattr(node, OVERRIDES_ATTRIBUTE, None)
+    if not isinstance(overrides, Mapping) or not all(
+            isinstance(value, Parameter) for value in overrides.values()):
+        raise RuntimeError(
+            f'rclpy {_rclpy_version()}: Node.{OVERRIDES_ATTRIBUTE} is not a mapping of '
+            f'Parameter (found {type(overrides).__name__}); tract_estimator reads the start-up '
+            'overrides from it to refuse unknown and missing keys (ros/parameters.py)')
     return overrides
+
+
+def _rclpy_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+    for distribution in ('ros-jazzy-rclpy', 'rclpy'):
+        try:
+            return version(distribution)
+        except PackageNotFoundError:
+            continue
+    return '(version unknown)'
 
 
 def _override_problem(spec: ParameterSpec, given: object, err: Exception | None) -> str:
