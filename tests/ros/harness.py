@@ -9,14 +9,16 @@ process or machine.
 from __future__ import annotations
 
 import math
+import random
 import signal
 import subprocess
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import pytest
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
@@ -210,3 +212,36 @@ def wait_for_stop_handlers(process: subprocess.Popen[str], timeout_s: float) -> 
         except FileNotFoundError:
             return
         time.sleep(0.001)
+
+
+def stop_at_random_early_times(commands: Sequence[Sequence[str]], env: dict[str, str],
+                               trials: int, seed: int, max_delay_s: float,
+                               timeout_s: float) -> list[tuple[str, float, int, str]]:
+    """Start each command in turn, SIGINT or SIGTERM it a random time after its stop handler.
+
+    Every process must exit 0 with no traceback and at most one ``stopped by`` line; returns
+    (signal, delay, exit code, output) per trial for the caller's checks.
+    """
+    chooser = random.Random(seed)
+    outcomes: list[tuple[str, float, int, str]] = []
+    for trial in range(trials):
+        stop = (signal.SIGINT, signal.SIGTERM)[trial % 2]
+        delay_s = chooser.uniform(0.0, max_delay_s)
+        process = subprocess.Popen(list(commands[trial % len(commands)]), env=env,
+                                   cwd=REPO_ROOT, stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True)
+        wait_for_stop_handlers(process, timeout_s)
+        time.sleep(delay_s)
+        process.send_signal(stop)
+        try:
+            output, _ = process.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            output, _ = process.communicate()
+            pytest.fail(f'{stop.name} after {delay_s:.3f} s: no exit\n{output}')
+        outcome = (stop.name, round(delay_s, 3), process.returncode, output)
+        outcomes.append(outcome)
+        assert process.returncode == 0, outcome
+        assert 'Traceback' not in output and 'KeyboardInterrupt' not in output, outcome
+        assert len([line for line in output.splitlines() if 'stopped by' in line]) <= 1, outcome
+    return outcomes

@@ -5,7 +5,6 @@ from __future__ import annotations
 import functools
 import math
 import os
-import random
 import shutil
 import signal
 import subprocess
@@ -30,7 +29,7 @@ from tract_estimator.config.params_file import load_params
 from tract_estimator.ros.can_bridge import CanBridgeNode
 from tract_estimator.runtime import Estimator, GearSample, TorqueSample, WheelSpeedSample
 
-from .harness import REPO_ROOT, RWD_CONFIG, Ros, wait_for_stop_handlers, wait_until
+from .harness import REPO_ROOT, RWD_CONFIG, Ros, stop_at_random_early_times, wait_until
 
 PROCESS_TIMEOUT_S = 20.0
 STEP_TIMEOUT_S = 10.0
@@ -456,28 +455,12 @@ def test_stop_signals_while_the_bridge_starts_exit_cleanly(tmp_path: Path,
     Times start once the entry point has installed its stop handler (its first statement); the
     console script and ``python -m`` are both tried.
     """
-    chooser = random.Random(15)
     command = _bridge_command(tmp_path)
     ros_args = command[command.index('--ros-args'):]
-    commands = [command, [sys.executable, '-m', 'tract_estimator.ros.can_bridge', *ros_args]]
-    outcomes = []
-    for trial in range(8):
-        stop = (signal.SIGINT, signal.SIGTERM)[trial % 2]
-        delay_s = chooser.uniform(0.0, 1.0)
-        process = subprocess.Popen(commands[(trial // 2) % 2], env=_environment(ros_domain_id),
-                                   cwd=REPO_ROOT, stdout=subprocess.PIPE,
-                                   stderr=subprocess.STDOUT, text=True)
-        wait_for_stop_handlers(process, PROCESS_TIMEOUT_S)
-        time.sleep(delay_s)
-        process.send_signal(stop)
-        try:
-            output, _ = process.communicate(timeout=PROCESS_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            output, _ = process.communicate()
-            pytest.fail(f'{stop.name} after {delay_s:.3f} s: no exit\n{output}')
-        outcomes.append((stop.name, round(delay_s, 3), process.returncode, output))
-        assert process.returncode == 0, outcomes[-1]
-        assert 'Traceback' not in output and 'KeyboardInterrupt' not in output, outcomes[-1]
-        assert len([line for line in output.splitlines() if 'stopped by' in line]) <= 1
+    commands = [command, command,
+                [sys.executable, '-m', 'tract_estimator.ros.can_bridge', *ros_args],
+                [sys.executable, '-m', 'tract_estimator.ros.can_bridge', *ros_args]]
+    outcomes = stop_at_random_early_times(commands, _environment(ros_domain_id), trials=8,
+                                          seed=15, max_delay_s=1.0,
+                                          timeout_s=PROCESS_TIMEOUT_S)
     assert any('while starting' in output for *_rest, output in outcomes), outcomes

@@ -5,7 +5,6 @@ from __future__ import annotations
 import ast
 import os
 import py_compile
-import random
 import re
 import shutil
 import signal
@@ -21,7 +20,7 @@ from tract_estimator.config.params_file import load_params
 from tract_estimator.core.estimate import evaluate
 from tract_estimator.core.model import VehicleModel
 
-from .harness import REPO_ROOT, RWD_CONFIG, Ros, assert_close, wait_for_stop_handlers
+from .harness import REPO_ROOT, RWD_CONFIG, Ros, assert_close, stop_at_random_early_times
 
 PROCESS_TIMEOUT_S = 20.0
 
@@ -222,30 +221,12 @@ def test_stop_signals_at_random_early_times_exit_cleanly(ros_domain_id: int) -> 
     The times start once the entry point has installed its handler, its very first statement
     (the interpreter's own start before it, ~20 ms, is outside the program's reach).
     """
-    chooser = random.Random(12)
-    commands = [_node_command(), [sys.executable, '-m', 'tract_estimator.ros.node'],
-                [sys.executable, '-m', 'tract_estimator.cli.main', 'node']]
-    outcomes = []
-    for trial in range(15):
-        command = [*commands[trial % 3], '--ros-args', '--params-file', str(RWD_CONFIG)]
-        stop = (signal.SIGINT, signal.SIGTERM)[trial % 2]
-        delay_s = chooser.uniform(0.0, 0.8)
-        process = subprocess.Popen(command, env=_environment(ros_domain_id), cwd=REPO_ROOT,
-                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        wait_for_stop_handlers(process, PROCESS_TIMEOUT_S)
-        time.sleep(delay_s)
-        process.send_signal(stop)
-        try:
-            output, _ = process.communicate(timeout=PROCESS_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            output, _ = process.communicate()
-            pytest.fail(f'{stop.name} after {delay_s:.3f} s: no exit\n{output}')
-        outcomes.append((stop.name, round(delay_s, 3), process.returncode, output))
-        assert process.returncode == 0, outcomes[-1]
-        assert 'Traceback' not in output and 'KeyboardInterrupt' not in output, outcomes[-1]
-        stopped = [line for line in output.splitlines() if 'stopped by' in line]
-        assert len(stopped) <= 1, outcomes[-1]
+    commands = [[*command, '--ros-args', '--params-file', str(RWD_CONFIG)] for command in (
+        _node_command(), [sys.executable, '-m', 'tract_estimator.ros.node'],
+        [sys.executable, '-m', 'tract_estimator.cli.main', 'node'])]
+    outcomes = stop_at_random_early_times(commands, _environment(ros_domain_id), trials=15,
+                                          seed=12, max_delay_s=0.8,
+                                          timeout_s=PROCESS_TIMEOUT_S)
     # The early phase was hit: stopped while importing or starting. (How many random trials
     # reach the spinning node depends on the machine's load; the next test stops a running one.)
     assert any('while starting' in output for *_rest, output in outcomes)

@@ -64,9 +64,13 @@ from tract_estimator.can import (
 )
 from tract_estimator.can.database import one_line
 from tract_estimator.core.errors import ParameterError
-from tract_estimator.ros import stop_signals
 from tract_estimator.ros.can_bridge_diagnostics import BridgeDiagnostics, BridgeSnapshot
-from tract_estimator.ros.executors import make_executor, shutdown_context, spin_until_stopped
+from tract_estimator.ros.executors import (
+    make_executor,
+    run_until_stopped,
+    shutdown_context,
+    spin_until_stopped,
+)
 from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.ros.parameters import given_parameters
 from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
@@ -410,15 +414,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     prog = os.path.basename(arguments[0]) if arguments else ''
     if not prog or prog.endswith('.py'):  # python -m tract_estimator.ros.can_bridge
         prog = NODE_NAME
-    stop_signals.running()
-    try:
-        return _run(prog, arguments)
-    except KeyboardInterrupt:  # a stop signal before the bridge was spinning
-        received = stop_signals.received()
-        print(f'{prog}: stopped by {received.name if received else "SIGINT"} while starting',
-              file=sys.stderr)
-        shutdown_context()
-        return 0
+    return run_until_stopped(prog, lambda: _run(prog, arguments))
 
 
 def _run(prog: str, arguments: list[str]) -> int:

@@ -15,6 +15,9 @@ catch ``Exception`` and re-raise it while the context still runs, rather than im
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
+
 from rclpy.executors import (
     Executor,
     ExternalShutdownException,
@@ -23,7 +26,10 @@ from rclpy.executors import (
 )
 from rclpy.utilities import ok, try_shutdown
 
-__all__ = ['EXECUTOR_KINDS', 'make_executor', 'shutdown_context', 'spin_until_stopped']
+from tract_estimator.ros import stop_signals
+
+__all__ = ['EXECUTOR_KINDS', 'make_executor', 'run_until_stopped', 'shutdown_context',
+           'spin_until_stopped']
 
 EXECUTOR_KINDS = ('single', 'multi')
 """The node's ``--executor`` choices: SingleThreadedExecutor (the default) or Multi."""
@@ -72,3 +78,21 @@ def spin_until_stopped(executor: Executor) -> None:
     except Exception:
         if ok():
             raise
+
+
+def run_until_stopped(prog: str, run: Callable[[], int]) -> int:
+    """A node process's main: ``run()``'s exit code, or 0 for a stop signal while starting.
+
+    Marks the program running for :mod:`tract_estimator.ros.stop_signals` (a stop signal now
+    raises KeyboardInterrupt); one that arrives before ``run`` is spinning (which catches its
+    own) ends it with one line on standard error, ``PROG: stopped by SIGTERM while starting``.
+    """
+    stop_signals.running()
+    try:
+        return run()
+    except KeyboardInterrupt:
+        received = stop_signals.received()
+        print(f'{prog}: stopped by {received.name if received else "SIGINT"} while starting',
+              file=sys.stderr)
+        shutdown_context()
+        return 0

@@ -56,7 +56,6 @@ from tract_estimator.core.friction import FrictionMode
 from tract_estimator.core.model import VehicleModel
 from tract_estimator.core.params import Layout, TractionParams
 from tract_estimator.messages.outputs import OUTPUTS, OutputEncoder
-from tract_estimator.ros import stop_signals
 from tract_estimator.ros.conversions import (
     OUTPUT_MESSAGE_TYPES,
     RAW_INPUTS,
@@ -68,6 +67,7 @@ from tract_estimator.ros.diagnostics import TractionDiagnostics
 from tract_estimator.ros.executors import (
     EXECUTOR_KINDS,
     make_executor,
+    run_until_stopped,
     shutdown_context,
     spin_until_stopped,
 )
@@ -508,15 +508,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     prog = os.path.basename(arguments[0]) if arguments else ''
     if not prog or prog.endswith('.py'):  # python -m tract_estimator.ros.node
         prog = 'tract_estimator_node'
-    stop_signals.running()
-    try:
-        return _run(prog, arguments)
-    except KeyboardInterrupt:  # a stop signal before the node was spinning
-        received = stop_signals.received()
-        print(f'{prog}: stopped by {received.name if received else "SIGINT"} while starting',
-              file=sys.stderr)
-        shutdown_context()
-        return 0
+    return run_until_stopped(prog, lambda: _run(prog, arguments))
 
 
 def _run(prog: str, arguments: list[str]) -> int:
