@@ -77,6 +77,19 @@ _any_float = st.floats(width=64)
 _any_quads = st.tuples(_any_float, _any_float, _any_float, _any_float)
 
 
+def _record(loads: tuple[float, float, float, float], slip: tuple[float, float, float, float],
+            scalars: list[float], status: Status, active: bool, source: FrictionSource,
+            stamp: int) -> OutputRecord:
+    """A record from ten scalars: drive force ... torque cap, then friction std, bound, use."""
+    return OutputRecord(
+        stamp_ns=stamp, status=status, wheel_loads_n=loads, drive_force_n=scalars[0],
+        traction_limit_n=scalars[1], margin=scalars[2], speed_mps=scalars[3],
+        accel_mps2=scalars[4], friction_coefficient=scalars[5], slip_ratio=slip,
+        torque_cap_nm=scalars[6], cap_active=active, engine_torque_nm=12.0, gear=2,
+        friction_std=scalars[7], friction_lower_bound=scalars[8],
+        friction_utilization=scalars[9], friction_source=source)
+
+
 @given(loads=_any_quads, slip=_any_quads, scalars=st.lists(_any_float, min_size=11,
                                                            max_size=11),
        status=st.sampled_from(list(Status)), active=st.booleans(),
@@ -89,13 +102,7 @@ def test_encoder_writes_each_topics_values(loads: tuple[float, float, float, flo
                                            source: FrictionSource, stamp: int,
                                            frames: list[str]) -> None:
     """OutputEncoder gives the bytes of encode() on each topic's values(), frame after frame."""
-    record = OutputRecord(
-        stamp_ns=stamp, status=status, wheel_loads_n=loads, drive_force_n=scalars[0],
-        traction_limit_n=scalars[1], margin=scalars[2], speed_mps=scalars[3],
-        accel_mps2=scalars[4], friction_coefficient=scalars[5], slip_ratio=slip,
-        torque_cap_nm=scalars[6], cap_active=active, engine_torque_nm=12.0, gear=2,
-        friction_std=scalars[7], friction_lower_bound=scalars[8],
-        friction_utilization=scalars[9], friction_source=source)
+    record = _record(loads, slip, scalars, status, active, source, stamp)
     encoder = OutputEncoder()
     for frame in frames:
         assert encoder.encode(record, frame) == [
@@ -112,13 +119,7 @@ def test_record_survives_cdr(loads: tuple[float, float, float, float],
                              status: Status, active: bool, source: FrictionSource, stamp: int,
                              frame: str) -> None:
     """encode_outputs, decode and record_from_values give back the same record, bit for bit."""
-    record = OutputRecord(
-        stamp_ns=stamp, status=status, wheel_loads_n=loads, drive_force_n=scalars[0],
-        traction_limit_n=scalars[1], margin=scalars[2], speed_mps=scalars[3],
-        accel_mps2=scalars[4], friction_coefficient=scalars[5], slip_ratio=slip,
-        torque_cap_nm=scalars[6], cap_active=active, engine_torque_nm=12.0, gear=2,
-        friction_std=scalars[0], friction_lower_bound=scalars[1],
-        friction_utilization=scalars[2], friction_source=source)
+    record = _record(loads, slip, [*scalars, *scalars[:3]], status, active, source, stamp)
     encoded = encode_outputs(record, frame)
     assert list(encoded) == [output.topic for output in OUTPUTS]
     values = {}
