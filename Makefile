@@ -64,7 +64,7 @@ help:
 	@echo 'make bags       regenerate the scenario bags in bags/ (byte-identical)'
 	@echo 'make soak       the node at 1 kHz for SOAK_S s (default 3600) with faults injected'
 	@echo 'make independent-bags  regenerate bags/independent/ (CommonRoad multi-body model)'
-	@echo 'make fuzz       a long fuzz run: FUZZ_CASES=100000 FUZZ_TARGET=bag|cdr|repair|params|all'
+	@echo 'make fuzz       a long fuzz run: FUZZ_CASES=100000 FUZZ_TARGET=bag|cdr|node-input|repair|params|all'
 	@echo 'make clean      remove build/, out/ and the compiled modules'
 	@echo 'make distclean  remove build/, out/ and .venv/'
 

@@ -5,6 +5,8 @@
   anywhere, goes through :class:`~tract_estimator.bag.mcap_bag.BagReader` (every message read
   and decoded) and :func:`~tract_estimator.replay.replay_offline`. It must replay, or raise a
   one-line :class:`~tract_estimator.bag.errors.BagError`.
+- ``node-input``: the inputs' CDR bytes, mutated, through the node's raw-subscription
+  conversion (``ros/conversions.py`` ``RAW_INPUTS``): a sample or a one-line InputDecodeError.
 - ``cdr``: the CDR bytes of our messages, mutated, through
   :func:`~tract_estimator.messages.cdr.decode` (None or values, never an exception),
   ``mcap_ros2``'s decoder as the reader uses it and the conversion to a runtime sample: values,
@@ -58,7 +60,8 @@ from tract_estimator.messages.topics import (
 )
 from tract_estimator.replay import replay_offline
 from tract_estimator.replay.conversions import to_input
-from tract_estimator.runtime import InputName
+from tract_estimator.ros.conversions import RAW_INPUTS, InputDecodeError
+from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
 
 REPO = Path(__file__).resolve().parents[2]
 PARAMS = load_params(REPO / 'config' / 'default.yaml')
@@ -67,10 +70,10 @@ _INTERESTING = (0, 1, 2, 7, 8, 9, 0x7F, 0x80, 0xFF, 0x7FFF, 0xFFFF, 0x7FFFFFFF, 
 """Values that tend to break length and count fields."""
 
 
-def _one_line(error: BagError) -> None:
-    """A BagError must be one line; more is a finding."""
+def _one_line(error: Exception) -> None:
+    """A refusal must be one line; more is a finding."""
     if '\n' in str(error):
-        raise AssertionError(f'a multi-line BagError: {error!r}') from error
+        raise AssertionError(f'a multi-line {type(error).__name__}: {error!r}') from error
 
 
 # --- bags -----------------------------------------------------------------------------------
@@ -361,6 +364,40 @@ def run_cdr(data: bytes, scratch: Path) -> None:
 
 register(Target(name='cdr', description='mutated CDR messages through the decoders',
                 seeds=cdr_seeds, run=run_cdr, expected=(BagError,), mutate=mutate_cdr))
+
+# --- the node's raw inputs -----------------------------------------------------------------
+
+_NODE_INPUTS = (InputName.ENGINE_TORQUE, InputName.GEAR, InputName.WHEEL_SPEEDS)
+"""The inputs of the node-input target; an input's first byte picks one (as for ``cdr``)."""
+
+_SAMPLE_TYPES = {InputName.ENGINE_TORQUE: TorqueSample, InputName.GEAR: GearSample,
+                 InputName.WHEEL_SPEEDS: WheelSpeedSample}
+
+
+def node_input_seeds(scratch: Path) -> list[bytes]:
+    """The three input types' seeds of the ``cdr`` target."""
+    return [seed for seed in cdr_seeds(scratch) if seed[0] < len(_NODE_INPUTS)]
+
+
+def run_node_input(data: bytes, scratch: Path) -> None:
+    """Bytes as the node's raw subscription hands them over, through the node's conversion.
+
+    Our fixed layout, then rclpy's ``deserialize_message`` for anything it declines: a sample
+    with a frame id, or an InputDecodeError of one line (the node logs it and counts it).
+    """
+    name = _NODE_INPUTS[data[0] % len(_NODE_INPUTS)] if data else _NODE_INPUTS[0]
+    try:
+        sample, frame_id = RAW_INPUTS[name].to_sample(data[1:], 5)
+    except InputDecodeError as error:
+        _one_line(error)
+        raise
+    # Any stamp may come (a negative one is before 1970: the estimator judges it, not this).
+    assert isinstance(frame_id, str) and type(sample) is _SAMPLE_TYPES[name], (sample, frame_id)
+
+
+register(Target(name='node-input', description="mutated input CDR through the node's decoding",
+                seeds=node_input_seeds, run=run_node_input, expected=(InputDecodeError,),
+                mutate=mutate_cdr))
 
 # --- parameter files ------------------------------------------------------------------------
 

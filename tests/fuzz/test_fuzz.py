@@ -72,6 +72,16 @@ def test_mutated_cdr(data: st.DataObject, scratch: Path, seeds: dict[str, list[b
     _check(TARGETS['cdr'], TARGETS['cdr'].mutate(seed, rng), scratch)
 
 
+@_FUZZ
+@given(data=st.data())
+def test_mutated_node_inputs(data: st.DataObject, scratch: Path,
+                             seeds: dict[str, list[bytes]]) -> None:
+    """Input CDR mutated, as a raw subscription hands it over: a sample or InputDecodeError."""
+    seed = data.draw(st.sampled_from(seeds['node-input']))
+    rng = random.Random(data.draw(st.integers(0, 2**32 - 1)))
+    _check(TARGETS['node-input'], TARGETS['node-input'].mutate(seed, rng), scratch)
+
+
 def test_random_campaign_finds_nothing(scratch: Path) -> None:
     """The long run's own random mutator, briefly, on every target."""
     for target in TARGETS.values():
