@@ -79,6 +79,8 @@ def test_relative_manifest_with_bad_bags_exits_2(fleet: Fleet, cluster: FleetClu
     (('x.mcap', '--params', 'nothere.yaml'), 'nothere.yaml'),
     (('x.mcap', '--params', PARAMS, '--slip-threshold', '-1'), 'slip threshold'),
     (('--manifest', 'nothere.csv'), 'nothere.csv: cannot read the manifest'),
+    (('x.mcap', '--params', PARAMS, '--remap', 'engine_torque'),
+     "--remap 'engine_torque': must be FROM:=TO"),
 ])
 def test_bad_arguments_exit_2(tmp_path: Path, arguments: tuple[str, ...], message: str,
                               capsys: pytest.CaptureFixture[str],

@@ -18,13 +18,23 @@ import pyarrow.parquet as pq
 import pytest
 
 from tests.fleet.bags import Fleet
+from tests.replay.test_standard_inputs import (
+    NATIVE_BAG,
+    PARAMS,
+    RENAMED,
+    TORQUE_TOPIC,
+    standard_params,
+    write_renamed,
+    write_standard,
+)
 from tract_estimator.cli.main import main as tract_main
 from tract_estimator.fleet.overview import OVERVIEW_NAME
 from tract_estimator.fleet.report import replay_command
 from tract_estimator.fleet.run import FleetCluster, FleetResult, FleetSettings, run_fleet
-from tract_estimator.fleet.sources import jobs_from_manifest
+from tract_estimator.fleet.sources import jobs_from_arguments, jobs_from_manifest
 from tract_estimator.fleet.tables import BAG_COLUMNS, EVENT_COLUMNS, RESERVED_NAMES
 from tract_estimator.messages.outputs import WHEEL_NAMES
+from tract_estimator.replay.topic_matching import parse_remaps
 
 RUN_COLUMNS = ('replay_s',)
 """Columns about the run, not the bag: they differ between runs."""
@@ -246,3 +256,40 @@ def test_worst_bag_command_reproduces_its_row(full_run: FleetResult, tmp_path: P
     assert tract_main([*words[1:], '--json']) == 0
     assert json.loads(capsys.readouterr().out)['min_margin'] == row['min_margin']
     assert (tmp_path / words[words.index('--plot') + 1]).is_file()
+
+
+def test_remapped_and_standard_type_bags_replay_as_tract_replay(
+        cluster: FleetCluster, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """--remap and inputs.* reach the workers: each row is tract replay's with the same."""
+    renamed = write_renamed(tmp_path / 'renamed')
+    standard = write_standard(tmp_path / 'standard')
+    standard_yaml = standard_params(tmp_path / 'standard.yaml')
+    remap_texts = [f'{new}:={old.lstrip("/")}' for old, new in RENAMED.items()]
+    native_code, native, _ = tract_replay(capsys, tmp_path / 'native.mcap', str(NATIVE_BAG),
+                                          str(PARAMS))
+    assert native_code == 0 and native is not None
+    standard_remaps = [f'{TORQUE_TOPIC}:=/vehicle/engine/torque_actual']
+    for bag, params, remaps in ((renamed, PARAMS, remap_texts),
+                                (standard, standard_yaml, standard_remaps)):
+        settings = FleetSettings(out_dir=tmp_path / f'out_{bag.name}',
+                                 remaps=parse_remaps(remaps))
+        result = run_fleet(jobs_from_arguments([str(bag)], str(params)), settings,
+                           client=cluster.client)
+        [row] = result.bags.to_pylist()
+        capsys.readouterr()
+        code = tract_main(['replay', str(bag), '--params', str(params), '--out',
+                           str(tmp_path / f'{bag.name}.mcap'), '--json',
+                           *(word for text in remaps for word in ('--remap', text))])
+        printed = capsys.readouterr()
+        assert code == 0, printed.err
+        document = json.loads(printed.out)
+        for name, want in expected_row(document, str(bag), str(params)).items():
+            assert _same(row[name], want), (bag.name, name, row[name], want)
+        # The inputs were found and converted: the native bag's replay, outputs for outputs.
+        assert row['outputs'] == native['outputs']
+        assert document['status_counts'] == native['status_counts']
+        assert document['min_margin'] == pytest.approx(native['min_margin'], rel=1e-9)
+        command = replay_command(row, settings)
+        assert all(f'--remap {rule.source}:={rule.target}' in command
+                   for rule in settings.remaps), command
+        assert len(settings.remaps) == len(remaps)

@@ -12,10 +12,12 @@ from typing import Any
 from tract_estimator.cli.exit_codes import HANDLED_ERRORS, ExitCode, exit_code
 from tract_estimator.cli.progress import ProgressBar
 from tract_estimator.config.estimator_settings import load_settings
+from tract_estimator.config.inputs import load_inputs
 from tract_estimator.config.params_file import load_params
 from tract_estimator.fleet.storage import is_url, local_copy
 from tract_estimator.fleet.task import one_line
 from tract_estimator.replay.summary import DEFAULT_SLIP_THRESHOLD, SummarySettings
+from tract_estimator.replay.topic_matching import parse_remaps
 
 
 def register(subparsers: Any) -> None:
@@ -56,6 +58,10 @@ def register(subparsers: Any) -> None:
                              'path mirrored, .mcap)')
     parser.add_argument('--namespace', metavar='NS',
                         help='namespace of the inputs in every bag, when bags hold several')
+    parser.add_argument('--remap', action='append', default=[], metavar='FROM:=TO',
+                        help="play each bag's topic FROM as TO, as tract replay --remap "
+                             '(repeatable); the inputs\' topics and types come from each '
+                             "parameter file's inputs.*")
     parser.add_argument('--slip-threshold', type=float, default=DEFAULT_SLIP_THRESHOLD,
                         metavar='X', help='driven-wheel slip above which the summaries count '
                                           f'wheelspin (default {DEFAULT_SLIP_THRESHOLD:g})')
@@ -103,11 +109,17 @@ def run(arguments: argparse.Namespace) -> int:
         print(f'tract fleet: --slip-threshold: {err}', file=sys.stderr)
         return ExitCode.BAD_INPUT
     try:
+        remaps = parse_remaps(arguments.remap)
+    except ValueError as err:
+        print(f'tract fleet: {err}', file=sys.stderr)
+        return ExitCode.BAD_INPUT
+    try:
         if arguments.params is not None:
             # One parameter file for every bag: refuse a bad one at once, as tract replay does.
             with local_copy(arguments.params) as local:
                 load_params(local)
                 load_settings(local)
+                load_inputs(local)
             jobs = jobs_from_arguments(arguments.bags, arguments.params)
         else:
             jobs = jobs_from_manifest(arguments.manifest, reserved=RESERVED_NAMES)
@@ -120,7 +132,7 @@ def run(arguments: argparse.Namespace) -> int:
     settings = FleetSettings(out_dir=arguments.out, bags_out_dir=arguments.out_dir,
                              workers=arguments.workers, scheduler=arguments.scheduler,
                              resume=arguments.resume, namespace=arguments.namespace,
-                             summary=summary_settings)
+                             summary=summary_settings, remaps=remaps)
     stop_requested = False
 
     def request_stop(signum: int, frame: FrameType | None) -> None:

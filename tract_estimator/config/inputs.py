@@ -28,7 +28,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from typing import cast
+from typing import Any, cast
 
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.parameter_schema import (
@@ -148,6 +148,15 @@ class InputsConfig:
     def native(self) -> bool:
         """Whether every input comes in the estimator's own type (then nothing converts)."""
         return all(self.type_of(name).native for name in InputName)
+
+    def __reduce__(self) -> tuple[Any, tuple[dict[InputName, str], InputAdapters]]:
+        """Pickled as its topics (a plain dict) and adapters: a fleet task carries it."""
+        return _inputs_config, (dict(self.topics), self.adapters)
+
+
+def _inputs_config(topics: dict[InputName, str], adapters: InputAdapters) -> InputsConfig:
+    """An InputsConfig back from :meth:`InputsConfig.__reduce__`'s parts."""
+    return InputsConfig(topics=MappingProxyType(topics), adapters=adapters)
 
 
 def _full_type_name(text: str) -> str:

@@ -31,6 +31,8 @@ def replay_command(row: dict[str, Any], settings: FleetSettings) -> str:
              '--out', f'replay/{stem}.mcap', '--plot', f'replay/{stem}.png']
     if settings.namespace is not None:
         words += ['--namespace', settings.namespace]
+    for remap in settings.remaps:
+        words += ['--remap', f'{remap.source}:={remap.target}']
     if settings.summary.slip_threshold != DEFAULT_SLIP_THRESHOLD:
         words += ['--slip-threshold', repr(settings.summary.slip_threshold)]
     return shlex.join(words)

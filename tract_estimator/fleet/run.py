@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Any
 
 from tract_estimator.config.errors import ParameterFileError
 from tract_estimator.config.estimator_settings import load_settings
+from tract_estimator.config.inputs import InputsConfig, load_inputs
 from tract_estimator.config.params_file import load_params
 from tract_estimator.fleet.errors import FleetClusterError, FleetError
 from tract_estimator.fleet.sources import BagJob, output_names
@@ -46,6 +47,7 @@ from tract_estimator.fleet.tables import PartWriter, bag_schema, clear_parts, me
 from tract_estimator.fleet.task import BagOutcome, BagTask, one_line, replay_bag
 from tract_estimator.replay.offline import ReplaySettings
 from tract_estimator.replay.summary import SummarySettings
+from tract_estimator.replay.topic_matching import TopicRemap
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -80,6 +82,8 @@ class FleetSettings:
             their rows; otherwise the tables hold this run's bags only.
         namespace: Namespace of the inputs in every bag; None to accept the only one of each.
         summary: Slip threshold and friction-drop fraction of the summaries.
+        remaps: ``FROM:=TO`` rules for every bag, as ``tract replay --remap`` (the inputs'
+            topics and types come from each parameter file's ``inputs.*``).
         tasks_per_worker: Tasks kept in flight per worker thread.
         flush_every_s: Longest time between two part files [s].
     """
@@ -91,6 +95,7 @@ class FleetSettings:
     resume: bool = False
     namespace: str | None = None
     summary: SummarySettings = field(default_factory=SummarySettings)
+    remaps: tuple[TopicRemap, ...] = ()
     tasks_per_worker: int = 2
     flush_every_s: float = 2.0
 
@@ -130,13 +135,15 @@ class _Loaded:
 
     params: TractionParams | None = None
     estimator: EstimatorSettings | None = None
+    inputs: InputsConfig | None = None
     error: str = ''
 
 
 def _load(path: str) -> _Loaded:
     try:
         with local_copy(path) as local:
-            return _Loaded(params=load_params(local), estimator=load_settings(local))
+            return _Loaded(params=load_params(local), estimator=load_settings(local),
+                           inputs=load_inputs(local))
     except ParameterFileError as err:
         return _Loaded(error=one_line(str(err)))
     except (OSError, FleetError) as err:
@@ -287,13 +294,15 @@ def run_fleet(jobs: Sequence[BagJob], settings: FleetSettings, *,
 
     def task(job: BagJob) -> BagTask:
         entry = loaded[job.params_path]
-        assert entry.params is not None and entry.estimator is not None
+        assert (entry.params is not None and entry.estimator is not None
+                and entry.inputs is not None)
         out_path = (None if settings.bags_out_dir is None
                     else os.path.abspath(settings.bags_out_dir / names[job.key]))
         read_path = job.bag_path if is_url(job.bag_path) else os.path.abspath(job.bag_path)
         return BagTask(job=job, params=entry.params, read_path=read_path, out_path=out_path,
                        settings=ReplaySettings(
-            estimator=entry.estimator, namespace=settings.namespace, summary=settings.summary))
+            estimator=entry.estimator, namespace=settings.namespace, summary=settings.summary,
+            inputs=entry.inputs, remaps=settings.remaps))
 
     cluster = None
     description = 'the given Dask client'
