@@ -464,3 +464,45 @@ def test_stop_signals_while_the_bridge_starts_exit_cleanly(tmp_path: Path,
                                           seed=15, max_delay_s=1.0,
                                           timeout_s=PROCESS_TIMEOUT_S)
     assert any('while starting' in output for *_rest, output in outcomes), outcomes
+
+
+_START_UP_FAULTS = {
+    # rclpy's signal thread wins the race: the context is shut down under the constructor.
+    'context-shut-down': (
+        'original = NODE.__init__\n'
+        'def init(self, *args, **kwargs):\n'
+        '    rclpy.shutdown()\n'
+        '    original(self, *args, **kwargs)\n'
+        'NODE.__init__ = init\n', 0, ''),
+    # An rclpy without the start-up overrides' attribute: one line, exit 1.
+    'rclpy-changed': (
+        "parameters.OVERRIDES_ATTRIBUTE = '_gone_in_a_future_rclpy'\n", 1,
+        'Node._gone_in_a_future_rclpy is not a mapping of Parameter (found NoneType)'),
+}
+
+
+@pytest.mark.parametrize('program', ['node', 'bridge'])
+@pytest.mark.parametrize('fault', sorted(_START_UP_FAULTS))
+def test_start_up_faults_end_the_process_in_one_line(tmp_path: Path, ros_domain_id: int,
+                                                     program: str, fault: str) -> None:
+    """Node and bridge alike: a context shut down while building, or a changed rclpy."""
+    patch, expected_code, expected_line = _START_UP_FAULTS[fault]
+    command = _bridge_command(tmp_path)
+    arguments = (['tract_estimator_node', '--ros-args', '--params-file', str(RWD_CONFIG)]
+                 if program == 'node' else ['tract_can_bridge', *command[
+                     command.index('--ros-args'):]])
+    module, node_class = (('tract_estimator.ros.node', 'TractEstimatorNode') if program == 'node'
+                          else ('tract_estimator.ros.can_bridge', 'CanBridgeNode'))
+    script = tmp_path / 'start.py'
+    script.write_text(
+        'import sys\nimport rclpy\nimport tract_estimator.ros.parameters as parameters\n'
+        f'import {module} as program\nNODE = program.{node_class}\n{patch}'
+        f'sys.exit(program.main({arguments!r}))\n', encoding='utf-8')
+    result = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                            timeout=PROCESS_TIMEOUT_S, env=_environment(ros_domain_id),
+                            cwd=REPO_ROOT, check=False)
+    output = result.stdout + result.stderr
+    assert result.returncode == expected_code, output
+    assert 'Traceback' not in output, output
+    if expected_line:
+        assert len([line for line in output.splitlines() if expected_line in line]) == 1, output

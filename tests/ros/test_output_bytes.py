@@ -42,8 +42,10 @@ from .harness import REPO_ROOT, Ros, wait_until
 
 BAGS = ('mu_step_dry_to_ice', 'shifts_all_gears')
 """A friction step (several friction sources) and every gear."""
-FRAME_IDS = ('', 'a', 'abc', 'base_link', 'a_frame_of_16_ch')
-"""Frame ids of every length modulo 8: each puts the fields after a different padding."""
+FRAME_IDS = ('', 'a', 'ab', 'abc', 'odom', 'frame', 'camera', 'lidar_0', 'base_link',
+             'a_frame_of_16_ch')
+"""Frame ids of every length modulo 8 (0 to 7, then 9 and 16): each puts the float64 fields
+after a different alignment padding and the message's end at a different multiple of 4."""
 _KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                        depth=1)
 

@@ -74,6 +74,16 @@ def test_fixed_layout_reads_rmw_padded_bytes_without_rclpy(
     assert RAW_INPUTS[InputName.GEAR].to_sample(padded, 99) == (GearSample(7, 3), 'base')
     assert RAW_INPUTS[InputName.ENGINE_TORQUE].to_sample(
         encode_engine_torque(0, '', -2.5), 99) == (TorqueSample(99, -2.5), '')
+    for frame_id in ('', 'a', 'ab', 'abc', 'odom', 'frame', 'camera', 'lidar_0'):
+        for name, data, sample in (
+                (InputName.ENGINE_TORQUE, encode_engine_torque(7, frame_id, 1.5),
+                 TorqueSample(7, 1.5)),
+                (InputName.GEAR, encode_gear_state(7, frame_id, -1), GearSample(7, -1)),
+                (InputName.WHEEL_SPEEDS, encode_wheel_quad(7, frame_id, SPEEDS),
+                 WheelSpeedSample(7, SPEEDS))):
+            # Whatever the trailing padding holds (rmw_fastrtps sends zeros).
+            padded = data + b'\xa5' * (-len(data) % 4)
+            assert RAW_INPUTS[name].to_sample(padded, 99) == (sample, frame_id), (name, frame_id)
 
 
 def test_bytes_the_layout_declines_give_rclpys_sample() -> None:
@@ -97,8 +107,13 @@ def test_node_answers_declined_bytes_and_counts_garbage(ros: Ros) -> None:
     loads, state, cap = probe.wait_outputs(T0_NS + 1)
     assert state.status == 0
     assert {loads.header.frame_id, state.header.frame_id, cap.header.frame_id} == {'odom'}
+    activity = node._diagnostics.activity[InputName.WHEEL_SPEEDS]
+    last_receipt_ns = activity.last_receipt_ns
     probe.speeds_pub.publish(good[:20])
     assert wait_until(lambda: node._diagnostics.callback_errors == 1)
+    # Not a message: no input received (its age in /diagnostics is that of the last message;
+    # the rate counts with it, and a period's report resets only the count).
+    assert activity.last_receipt_ns == last_receipt_ns
     probe.speeds_pub.publish(encode_wheel_quad(T0_NS + 2, 'odom', SPEEDS))
     again = probe.wait_outputs(T0_NS + 2)
     assert again[0].front_left == loads.front_left

@@ -50,7 +50,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from rclpy.utilities import remove_ros_args
+from rclpy.utilities import ok, remove_ros_args
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
@@ -72,7 +72,7 @@ from tract_estimator.ros.executors import (
     spin_until_stopped,
 )
 from tract_estimator.ros.node_base import TypedNode
-from tract_estimator.ros.parameters import given_parameters
+from tract_estimator.ros.parameters import RclpyChangedError, given_parameters
 from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
 
 if TYPE_CHECKING:
@@ -438,8 +438,17 @@ def _run(prog: str, arguments: list[str]) -> int:
         rclpy.logging.get_logger(NODE_NAME).error(str(err))
         shutdown_context()
         return 1
+    except RclpyChangedError as err:  # this rclpy lacks what the start-up checks read
+        rclpy.logging.get_logger(NODE_NAME).error(str(err))
+        shutdown_context()
+        return 1
     except (KeyboardInterrupt, ExternalShutdownException):  # stopped while starting up
         shutdown_context()
+        return 0
+    except Exception:
+        if ok():
+            raise
+        shutdown_context()  # a stop signal shut the context down under the constructor
         return 0
     executor = make_executor()
     executor.add_node(node)

@@ -78,6 +78,7 @@ from tract_estimator.ros.parameters import (
     USE_EXAMPLE_VEHICLE,
     ConfigurationError,
     NodeConfiguration,
+    RclpyChangedError,
     configuration_from_flat,
     current_parameters,
     declare_node_parameters,
@@ -289,8 +290,10 @@ class TractEstimatorNode(TypedNode):
 
         def on_message(data: bytes) -> None:
             now_ns = receipt_ns()
-            on_input(name, now_ns)
+            # Bytes that are no message of the type raise InputDecodeError here: counted as a
+            # callback error, not as an input received (its rate and age are of messages).
             sample, frame_id = to_sample(data, now_ns)
+            on_input(name, now_ns)
             on_sample(sample, frame_id)
         return on_message
 
@@ -528,6 +531,10 @@ def _run(prog: str, arguments: list[str]) -> int:
                 if any(problem.split(': ', 1)[-1].startswith('missing (')
                        for problem in err.problems) else '')
         rclpy.logging.get_logger(NODE_NAME).error(f'{err}{hint}')
+        shutdown_context()
+        return 1
+    except RclpyChangedError as err:  # this rclpy lacks what the start-up checks read
+        rclpy.logging.get_logger(NODE_NAME).error(str(err))
         shutdown_context()
         return 1
     except ExternalShutdownException:  # stopped while starting up

@@ -182,18 +182,22 @@ OVERRIDES_ATTRIBUTE = '_parameter_overrides'
 them. :func:`given_parameters` is the package's only reader of it."""
 
 
+class RclpyChangedError(RuntimeError):
+    """rclpy no longer keeps what :func:`given_parameters` reads (an rclpy upgrade)."""
+
+
 def given_parameters(node: Node) -> Mapping[str, Parameter]:
     """The overrides ``node`` was started with (``--params-file``, ``-p``), by name.
 
     rclpy keeps them only in a private attribute; without them a typo in the file (say
-    ``vehicle.mass``) would silently leave the default in force. Raises RuntimeError, naming
+    ``vehicle.mass``) would silently leave the default in force. Raises RclpyChangedError, naming
     rclpy's version, if the attribute is gone or changed its type (an rclpy upgrade), rather
     than let every key pass unchecked.
     """
     overrides = getattr(node, OVERRIDES_ATTRIBUTE, None)
     if not isinstance(overrides, Mapping) or not all(
             isinstance(value, Parameter) for value in overrides.values()):
-        raise RuntimeError(
+        raise RclpyChangedError(
             f'rclpy {_rclpy_version()}: Node.{OVERRIDES_ATTRIBUTE} is not a mapping of '
             f'Parameter (found {type(overrides).__name__}); tract_estimator reads the start-up '
             'overrides from it to refuse unknown and missing keys (ros/parameters.py)')
