@@ -211,7 +211,10 @@ def test_ctrl_c_leaves_a_valid_bag_and_stops_the_node(tract_command: list[str],
         assert time.monotonic() < deadline
         time.sleep(0.02)
     assert _processes_naming(str(params))
-    time.sleep(0.5)
+    # Some steps answered, not all: the 2001 steps take ~10 s live, and on a loaded machine the
+    # first answer can take over a second after the node matched (0 after 0.5 s was seen with
+    # the suite beside a soak run).
+    time.sleep(2.0)
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
