@@ -96,3 +96,23 @@ def test_messages_in_mcap_log_time_order(tmp_path: Path, shuffle: int,
         got = [(message.channel.topic, message.log_time_ns, message.publish_time_ns,
                 message.data) for message in reader.messages(topics)]
     assert got == expected
+
+
+@pytest.mark.parametrize('files', [1, 3])
+@pytest.mark.parametrize('topics', [None, {'/gear'}])
+def test_message_batches_are_the_messages_in_order(tmp_path: Path, files: int,
+                                                   topics: set[str] | None) -> None:
+    """message_batches, joined, is messages(): one file read chunk by chunk, or files merged."""
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    for number in range(files):
+        with BagWriter(bag / f'part_{number}.mcap', chunk_size=2048) as writer:
+            _write(writer, seed=7 + number, count=1500, shuffle=3)
+    path = bag / 'part_0.mcap' if files == 1 else bag
+    with BagReader(path) as reader:
+        expected = [(message.channel.topic, message.log_time_ns, message.data)
+                    for message in reader.messages(topics)]
+        batches = list(reader.message_batches(topics))
+    assert len(batches) > 1
+    assert [(message.channel.topic, message.log_time_ns, message.data)
+            for batch in batches for message in batch] == expected

@@ -326,6 +326,9 @@ def _channel(schema: SchemaRecord | None, channel: ChannelRecord) -> BagChannel:
                       metadata=dict(channel.metadata))
 
 
+_MERGED_BATCH: Final = 1024
+"""Messages per batch of :meth:`BagReader.message_batches` when files are merged."""
+
 REPAIR_HINT = '`tract repair` rewrites a damaged or unfinished file from its readable records'
 """What the errors and warnings of a damaged file suggest."""
 
@@ -360,6 +363,10 @@ class _File:
         self.message_count = self.mcap.message_count
 
     def messages(self, topics: set[str] | None) -> Iterator[BagMessage]:
+        for batch in self.batches(topics):
+            yield from batch
+
+    def batches(self, topics: set[str] | None) -> Iterator[list[BagMessage]]:
         channels = self.channels
         ids = None if topics is None else {channel_id for channel_id, channel
                                            in channels.items() if channel.topic in topics}
@@ -371,7 +378,7 @@ class _File:
                 except KeyError as err:
                     raise BagError(f'{self.path}: a message is on channel {err.args[0]}, '
                                    'which the file does not define') from err
-                yield from messages
+                yield messages
         except McapFormatError as err:
             raise BagError(f'{err} (after the messages read so far; {REPAIR_HINT})') from err
         except OSError as err:
@@ -442,12 +449,32 @@ class BagReader:
         Raises:
             BagError: A file turns out damaged while reading it.
         """
+        for batch in self.message_batches(topics):
+            yield from batch
+
+    def message_batches(self, topics: Iterable[str] | None = None,
+                        ) -> Iterator[list[BagMessage]]:
+        """:meth:`messages` in lists: a chunk's at a time (a bag of several files: merged).
+
+        What a loop over every message of a long bag iterates: one generator step per chunk
+        instead of one per message.
+
+        Raises:
+            BagError: A file turns out damaged while reading it.
+        """
         wanted = set(topics) if topics is not None else None
-        streams = [file.messages(wanted) for file in self._files]
-        if len(streams) == 1:
-            yield from streams[0]
+        if len(self._files) == 1:
+            yield from self._files[0].batches(wanted)
             return
-        yield from heapq.merge(*streams, key=lambda message: message.log_time_ns)
+        streams = [file.messages(wanted) for file in self._files]
+        batch: list[BagMessage] = []
+        for message in heapq.merge(*streams, key=lambda message: message.log_time_ns):
+            batch.append(message)
+            if len(batch) >= _MERGED_BATCH:
+                yield batch
+                batch = []
+        if batch:
+            yield batch
 
     def decode(self, message: BagMessage) -> Any:
         """Decode a message with its channel's ``ros2msg`` schema (see :class:`MessageDecoder`).

@@ -81,7 +81,9 @@ class McapWriter:
         self._attachment_indexes: list[bytes] = []
         self._metadata_indexes: list[bytes] = []
         self.statistics = Statistics()
-        """Counts and time range so far; the Statistics record of the summary."""
+        """Counts and time range; the Statistics record of the summary. The message count is
+        that of the messages written so far, the time range and the per-channel counts those of
+        the chunks closed so far (all messages after :meth:`finish`)."""
         self._write(MAGIC + pack_header(profile, library))
 
     def _write(self, data: bytes | bytearray) -> None:
@@ -114,14 +116,7 @@ class McapWriter:
     def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
               publish_time_ns: int | None = None, sequence: int = 0) -> None:
         """Add a Message record; ``publish_time_ns`` defaults to the log time (as rosbag2)."""
-        statistics = self.statistics
-        if statistics.message_count == 0 or log_time_ns < statistics.message_start_time:
-            statistics.message_start_time = log_time_ns
-        if log_time_ns > statistics.message_end_time:
-            statistics.message_end_time = log_time_ns
-        counts = statistics.channel_message_counts
-        counts[channel_id] = counts.get(channel_id, 0) + 1
-        statistics.message_count += 1
+        self.statistics.message_count += 1
         if self._chunk_messages == 0 or log_time_ns < self._chunk_start_time:
             self._chunk_start_time = log_time_ns
         if log_time_ns > self._chunk_end_time:
@@ -164,7 +159,17 @@ class McapWriter:
         """Write the open chunk and its message indexes, if it holds a message."""
         if self._chunk_messages == 0:
             return
-        self.statistics.chunk_count += 1
+        # The file's time range and per-channel counts, a chunk at a time: the same values,
+        # and channels in the same order of first message, as counted per message.
+        statistics = self.statistics
+        if statistics.chunk_count == 0 or self._chunk_start_time < statistics.message_start_time:
+            statistics.message_start_time = self._chunk_start_time
+        if self._chunk_end_time > statistics.message_end_time:
+            statistics.message_end_time = self._chunk_end_time
+        counts = statistics.channel_message_counts
+        for channel_id, entries in self._chunk_entries.items():
+            counts[channel_id] = counts.get(channel_id, 0) + len(entries) // 2
+        statistics.chunk_count += 1
         records = bytes(self._chunk)
         chunk = pack_chunk(message_start_time=self._chunk_start_time,
                            message_end_time=self._chunk_end_time,
