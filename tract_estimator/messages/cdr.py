@@ -145,15 +145,24 @@ class LayoutCodec:
         Raises:
             StampRangeError: ``check_stamp`` and ``stamp_ns`` is not a valid ROS Time.
         """
+        packer, encoded, size = self.message_packer(frame_id)
+        sec, nanosec = stamp_fields(stamp_ns) if check_stamp else divmod(stamp_ns, _NS_PER_S)
+        return packer.pack(ENCAPSULATION_LE, sec, nanosec, size, encoded, *values)
+
+    def message_packer(self, frame_id: str) -> tuple[struct.Struct, bytes, int]:
+        """The whole-message struct for ``frame_id``, its UTF-8 bytes and their size with NUL.
+
+        A message is ``packer.pack(ENCAPSULATION_LE, sec, nanosec, size, frame_id_bytes,
+        *values)``: what :meth:`encode` does, for callers that pack several messages of one
+        stamp (:class:`~tract_estimator.messages.outputs.OutputEncoder`).
+        """
         entry = self._packers.get(frame_id)
         if entry is None:
             if len(self._packers) >= _CACHE_SIZE:
                 self._packers.clear()
             packer, encoded = _message_struct(self.layout, frame_id)
             entry = self._packers[frame_id] = (packer, encoded, len(encoded) + 1)
-        packer, encoded, size = entry
-        sec, nanosec = stamp_fields(stamp_ns) if check_stamp else divmod(stamp_ns, _NS_PER_S)
-        return packer.pack(ENCAPSULATION_LE, sec, nanosec, size, encoded, *values)
+        return entry
 
     def decode_fields(self, data: bytes) -> tuple[int, str, tuple[Value, ...]] | None:
         """Stamp [ns], frame id and flat field values of one message; None if not this layout.

@@ -19,8 +19,9 @@ from typing import Any, Final
 
 from tract_estimator.compiled import register_pickling
 from tract_estimator.core.friction import FrictionSource
-from tract_estimator.messages.cdr import LayoutCodec, Value
+from tract_estimator.messages.cdr import ENCAPSULATION_LE, LayoutCodec, Value
 from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
+from tract_estimator.messages.stamps import NS_PER_S, stamp_fields
 from tract_estimator.messages.topics import (
     FRICTION_ESTIMATE_TYPE,
     TORQUE_CAP_TYPE,
@@ -200,12 +201,22 @@ def _parts(output: OutputTopic) -> tuple[_Part, ...]:
     return tuple(parts)
 
 
+_Pack = Callable[..., bytes]
+_FramePlan = tuple[tuple[_Pack, bytes, int, tuple[_Part, ...]], ...]
+"""Per topic: the whole-message ``struct`` packer for one frame id, the frame id's bytes,
+their size with the NUL, and the topic's getters."""
+_FRAME_CACHE_SIZE: Final = 64
+"""Frame ids an :class:`OutputEncoder` keeps plans for (as the codecs' struct caches)."""
+
+
 class OutputEncoder:
     """The CDR bytes of every output topic for one record, in :data:`OUTPUTS` order.
 
     The same bytes as :func:`~tract_estimator.messages.cdr.encode` of each topic's
     :meth:`OutputTopic.values` (``tests/messages/test_outputs.py``), with the getters and
-    structs precompiled: what the node and :func:`encode_outputs` use per record.
+    structs precompiled: what the node, offline replay and :func:`encode_outputs` use per
+    record. The stamp is split (and checked) once per record, and the structs of all topics
+    are found with one lookup of the frame id.
 
     Args:
         outputs: The topics, in publishing order.
@@ -215,15 +226,29 @@ class OutputEncoder:
             node, which publishes what the stamp of its input makes of it.
     """
 
-    __slots__ = ('_check_stamps', '_plans', 'outputs')
+    __slots__ = ('_check_stamps', '_codecs', '_frames', '_parts', 'outputs')
 
     def __init__(self, outputs: Sequence[OutputTopic] = OUTPUTS, *,
                  check_stamps: bool = True) -> None:
         """Precompile each topic's getters; structs come with the first frame id."""
         self.outputs = tuple(outputs)
         self._check_stamps = check_stamps
-        self._plans = tuple((LayoutCodec(output.layout).encode, _parts(output))
-                            for output in self.outputs)
+        self._codecs = tuple(LayoutCodec(output.layout) for output in self.outputs)
+        self._parts = tuple(_parts(output) for output in self.outputs)
+        self._frames: dict[str, _FramePlan] = {}
+
+    def _plan(self, frame_id: str) -> _FramePlan:
+        """Each topic's packer for ``frame_id``, made once per frame id."""
+        plan = self._frames.get(frame_id)
+        if plan is None:
+            if len(self._frames) >= _FRAME_CACHE_SIZE:
+                self._frames.clear()
+            entries = []
+            for codec, parts in zip(self._codecs, self._parts, strict=True):
+                packer, encoded, size = codec.message_packer(frame_id)
+                entries.append((packer.pack, encoded, size, parts))
+            plan = self._frames[frame_id] = tuple(entries)
+        return plan
 
     def encode(self, record: OutputRecord, frame_id: str) -> list[bytes]:
         """Each topic's message for ``record``, stamped with its stamp and ``frame_id``.
@@ -231,16 +256,19 @@ class OutputEncoder:
         Raises:
             StampRangeError: With ``check_stamps``, the record's stamp is not a ROS Time.
         """
-        stamp, check = record.stamp_ns, self._check_stamps
+        stamp = record.stamp_ns
+        sec, nanosec = (stamp_fields(stamp) if self._check_stamps
+                        else divmod(stamp, NS_PER_S))
         encoded = []
-        for encode_one, parts in self._plans:
+        for pack, frame, size, parts in self._plan(frame_id):
             if len(parts) == 1:
-                values = parts[0](record)
+                encoded.append(pack(ENCAPSULATION_LE, sec, nanosec, size, frame,
+                                    *parts[0](record)))
             else:
-                values = ()
+                values: list[Value] = []
                 for part in parts:
-                    values += part(record)
-            encoded.append(encode_one(stamp, frame_id, values, check_stamp=check))
+                    values.extend(part(record))
+                encoded.append(pack(ENCAPSULATION_LE, sec, nanosec, size, frame, *values))
         return encoded
 
 
