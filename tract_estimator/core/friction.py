@@ -523,13 +523,26 @@ def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: 
               1.0 - math.exp(-dt / NOISE_TIME_S))
     forget = math.exp(-dt / settings.lower_bound_memory_s)
     hold = math.exp(-dt / settings.peak_memory_s)
-    tracks = [_IDLE if wheel is None else _track(track, wheel, settings, dt, alphas, hold,
-                                                 state.primed)
-              for track, wheel in zip(state.wheels, evidence, strict=True)]
+    if len(evidence) != len(state.wheels):
+        raise ValueError(f'evidence for {len(evidence)} wheels: must be for '
+                         f'{len(state.wheels)}, front_left .. rear_right')
+    # Index loops rather than zip and generator expressions, which mypyc leaves to the
+    # interpreter; the same values in the same order (max and min keep the first extreme).
+    tracks: list[WheelTrack] = []
+    shown = 0.0
+    any_shown = False
+    for index in range(len(evidence)):
+        wheel = evidence[index]
+        if wheel is None:
+            tracks.append(_IDLE)
+            continue
+        tracks.append(_track(state.wheels[index], wheel, settings, dt, alphas, hold,
+                             state.primed))
+        ratio = max(wheel.force_ratio, 0.0)
+        if not any_shown or ratio > shown:
+            shown, any_shown = ratio, True
     wheels = (tracks[0], tracks[1], tracks[2], tracks[3])
     spinning = [track for track in wheels if track.past_peak]
-    shown = max((max(wheel.force_ratio, 0.0) for wheel in evidence if wheel is not None),
-                default=0.0)
     started = bool(spinning) and not state.past_peak
     if started or not state.primed:
         lower_bound_input = 0.0 if started else shown
@@ -539,8 +552,11 @@ def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: 
     if spinning:
         # What the tires held before a spin says nothing about the road they spin on: the
         # bound restarts, from what the spinning tires show once settled.
-        peak = min(max(min(track.episode_ratio for track in spinning),
-                       MIN_FRICTION_COEFFICIENT), MAX_FRICTION_COEFFICIENT)
+        lowest = spinning[0].episode_ratio
+        for track in spinning:
+            if track.episode_ratio < lowest:
+                lowest = track.episode_ratio
+        peak = min(max(lowest, MIN_FRICTION_COEFFICIENT), MAX_FRICTION_COEFFICIENT)
         estimate = max(peak * (1.0 - settings.peak_reserve), MIN_FRICTION_COEFFICIENT)
         lower_bound = 0.0 if started else state.lower_bound * forget
         settled = [track.ratio for track in spinning if not track.settling]

@@ -53,5 +53,16 @@ def drive_slip(slip_ratio: Sequence[float], driven_wheels: Sequence[bool],
     spinning backwards in reverse has negative slip ratio but positive drive slip.
     """
     sense = -1.0 if direction < 0 else 1.0
-    return max(sense * slip for slip, driven in zip(slip_ratio, driven_wheels, strict=True)
-               if driven)
+    if len(slip_ratio) != len(driven_wheels):
+        raise ValueError(f'{len(slip_ratio)} slip ratios for {len(driven_wheels)} wheels')
+    # An index loop (mypyc runs zip and generators through the interpreter): the first
+    # largest, as max() takes it.
+    largest: float | None = None
+    for index in range(len(slip_ratio)):
+        if driven_wheels[index]:
+            slip = sense * slip_ratio[index]
+            if largest is None or slip > largest:
+                largest = slip
+    if largest is None:
+        raise ValueError('drive_slip: no driven wheel')
+    return largest
