@@ -4,10 +4,11 @@
 parameter file) times, best of 7 in CPU time, each part of what ``replay_offline`` does, on
 the build this process runs (``TRACT_ESTIMATOR_PURE_PYTHON=1`` for the Python source):
 
-- read: every message of the bag through ``BagReader``;
-- decode: the inputs' CDR into runtime samples (``input_from_cdr``; the truth not counted);
+- read: every message of the bag through ``BagReader.message_batches``;
+- decode: the inputs' CDR into runtime samples (``input_from_codec``, the codec of each
+  channel at hand as in the replay; the truth not counted);
 - estimate: the samples through a fresh ``Estimator`` (``feed``);
-- encode: every output set into its four CDR messages (``encode_outputs``);
+- encode: every output set into its four CDR messages (``OutputEncoder.encode``);
 - write: the bag's messages and the outputs through ``BagWriter``;
 - summary: the running summary of the inputs, outputs and truth loads;
 - replay: the whole ``replay_offline``, for the sum to be compared with.
@@ -28,10 +29,10 @@ from tract_estimator.bag.mcap_bag import BagMessage, BagReader, BagWriter, Offer
 from tract_estimator.compiled import build_status
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
-from tract_estimator.messages.layouts import MessageLayout
-from tract_estimator.messages.outputs import OUTPUTS, encode_outputs
+from tract_estimator.messages.cdr import LayoutCodec, codec
+from tract_estimator.messages.outputs import OUTPUTS, OutputEncoder
 from tract_estimator.replay import ReplaySettings, replay_offline
-from tract_estimator.replay.conversions import InputMessage, fixed_layout, input_from_cdr
+from tract_estimator.replay.conversions import InputMessage, fixed_layout, input_from_codec
 from tract_estimator.replay.offline import feed
 from tract_estimator.replay.summary import SummaryAccumulator
 from tract_estimator.runtime import Estimator, EstimatorOutput, InputName
@@ -58,24 +59,26 @@ def stages(bag: Path, params_path: Path, out_dir: Path) -> dict[str, float]:
         channels = reader.channels
     layouts = {channel.key: fixed_layout(channel) for channel in channels}
     names = {str(name) for name in InputName}
-    encoded_inputs: list[tuple[InputName, MessageLayout, bytes, int]] = []
+    encoded_inputs: list[tuple[InputName, LayoutCodec, bytes, int]] = []
     for message in raw:
         name = message.channel.topic.rsplit('/', 1)[-1]
         layout = layouts[message.channel.key]
         if name in names and layout is not None:
-            encoded_inputs.append((InputName(name), layout, message.data, message.log_time_ns))
-    inputs = [decoded for decoded in (input_from_cdr(*item) for item in encoded_inputs)
+            encoded_inputs.append((InputName(name), codec(layout), message.data,
+                                   message.log_time_ns))
+    inputs = [decoded for decoded in (input_from_codec(*item) for item in encoded_inputs)
               if decoded is not None]
     outputs: list[tuple[InputMessage, EstimatorOutput]] = []
 
     def read() -> None:
         with BagReader(bag) as reader:
-            for _ in reader.messages():
-                pass
+            for batch in reader.message_batches():
+                for _ in batch:
+                    pass
 
     def decode() -> None:
-        for name, layout, data, log_time_ns in encoded_inputs:
-            input_from_cdr(name, layout, data, log_time_ns)
+        for name, layout_codec, data, log_time_ns in encoded_inputs:
+            input_from_codec(name, layout_codec, data, log_time_ns)
 
     def estimate() -> None:
         outputs.clear()
@@ -86,26 +89,25 @@ def stages(bag: Path, params_path: Path, out_dir: Path) -> dict[str, float]:
                 outputs.append((message, output))
 
     estimate()
-    encoded = [(message.log_time_ns, encode_outputs(output.record, message.frame_id))
+    encoder = OutputEncoder(OUTPUTS)
+    encoded = [(message.log_time_ns, encoder.encode(output.record, message.frame_id))
                for message, output in outputs]
 
     def encode() -> None:
         for message, output in outputs:
-            encode_outputs(output.record, message.frame_id)
+            encoder.encode(output.record, message.frame_id)
 
     def write() -> None:
         with BagWriter(out_dir / 'stages.mcap') as writer:
             ids = {channel.key: writer.add_channel(channel) for channel in channels}
-            output_ids = {output.topic: writer.add_topic(f'/stages/{output.topic}',
-                                                         output.type_name,
-                                                         qos=OfferedQos.RELIABLE)
-                          for output in OUTPUTS}
+            output_ids = [writer.add_topic(f'/stages/{output.topic}', output.type_name,
+                                           qos=OfferedQos.RELIABLE) for output in OUTPUTS]
             for message in raw:
                 writer.write(ids[message.channel.key], message.log_time_ns, message.data,
                              publish_time_ns=message.publish_time_ns)
             for log_time, messages in encoded:
-                for relative, data in messages.items():
-                    writer.write(output_ids[relative], log_time, data)
+                for channel_id, data in zip(output_ids, messages, strict=True):
+                    writer.write(channel_id, log_time, data)
 
     def summarise() -> None:
         summary = SummaryAccumulator.for_params(params, compare_truth=True)

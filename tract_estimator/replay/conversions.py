@@ -17,7 +17,7 @@ from typing import Any, Final
 from tract_estimator.bag.errors import BagError
 from tract_estimator.bag.mcap_bag import MESSAGE_ENCODING, SCHEMA_ENCODING, BagChannel
 from tract_estimator.compiled import register_pickling
-from tract_estimator.messages.cdr import Value, decode
+from tract_estimator.messages.cdr import LayoutCodec, Value, codec
 from tract_estimator.messages.definitions import message_definition
 from tract_estimator.messages.errors import MessageDefinitionError
 from tract_estimator.messages.layouts import (
@@ -127,14 +127,23 @@ def input_from_cdr(name: InputName, layout: MessageLayout, data: bytes,
 
     None when the bytes are not exactly that layout (the caller then decodes them in full).
     """
-    decoded = decode(layout, data)
+    return input_from_codec(name, codec(layout), data, log_time_ns)
+
+
+def input_from_codec(name: InputName, layout_codec: LayoutCodec, data: bytes,
+                     log_time_ns: int) -> InputMessage | None:
+    """:func:`input_from_cdr` with the layout's codec at hand (what a replay keeps per channel).
+
+    None when the bytes are not exactly that layout (the caller then decodes them in full).
+    """
+    decoded = layout_codec.decode_fields(data)
     if decoded is None:
         return None
-    header, values = decoded
-    stamp = header.stamp_ns or log_time_ns
+    stamp_ns, frame_id, values = decoded
+    stamp = stamp_ns or log_time_ns
     if stamp > MAX_STAMP_NS:  # a log time past 2038 for a zero stamp: to_input says so
         return None
-    return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=header.frame_id,
+    return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=frame_id,
                         sample=sample_from_values(name, stamp, values))
 
 

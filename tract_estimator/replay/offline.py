@@ -33,19 +33,14 @@ from tract_estimator.bag.output import OutputSet, check_output
 from tract_estimator.compiled import register_pickling
 from tract_estimator.config.inputs import InputsConfig
 from tract_estimator.core.params import TractionParams
-from tract_estimator.messages.cdr import Value, decode
-from tract_estimator.messages.layouts import (
-    LAYOUTS,
-    MessageLayout,
-    header_stamp_ns,
-    message_values,
-)
-from tract_estimator.messages.outputs import OUTPUTS, encode_outputs
+from tract_estimator.messages.cdr import LayoutCodec, Value, codec
+from tract_estimator.messages.layouts import LAYOUTS, header_stamp_ns, message_values
+from tract_estimator.messages.outputs import OUTPUTS, OutputEncoder
 from tract_estimator.messages.topics import TRUTH_TOPICS, topic_name
 from tract_estimator.replay.conversions import (
     InputMessage,
     fixed_layout,
-    input_from_cdr,
+    input_from_codec,
     to_input,
 )
 from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator, SummarySettings
@@ -129,24 +124,27 @@ class BagCopier:
         # one BagChannel per channel and keeps it for as long as it is open, so its identity is
         # a far cheaper key per message than its five fields, the schema bytes among them.
         targets: dict[int, int] = {}
-        for index, message in enumerate(self._reader.messages()):
-            if should_stop is not None and should_stop():
-                self.interrupted = True
-                return
-            if progress is not None and total and index % PROGRESS_EVERY == 0:
-                progress(index / total)
-            channel = message.channel
-            channel_id = targets.get(id(channel))
-            if channel_id is None:
-                channel_id = targets[id(channel)] = self._target(channel)
-            if channel_id < 0:
-                continue
-            writer.write(channel_id, message.log_time_ns, message.data,
-                         publish_time_ns=message.publish_time_ns)
-            self.copied += 1
-            yield message
+        index = 0
+        for batch in self._reader.message_batches():
+            for message in batch:
+                if should_stop is not None and should_stop():
+                    self.interrupted = True
+                    return
+                if progress is not None and total and index % PROGRESS_EVERY == 0:
+                    progress(index / total)
+                index += 1
+                channel = message.channel
+                channel_id = targets.get(id(channel))
+                if channel_id is None:
+                    channel_id = targets[id(channel)] = self.target(channel)
+                if channel_id < 0:
+                    continue
+                writer.write(channel_id, message.log_time_ns, message.data,
+                             publish_time_ns=message.publish_time_ns)
+                self.copied += 1
+                yield message
 
-    def _target(self, channel: BagChannel) -> int:
+    def target(self, channel: BagChannel) -> int:
         """The writer's id of ``channel`` (added now if it is new), -1 for a replaced topic."""
         if channel.topic in self._replaced:
             return -1
@@ -207,38 +205,61 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
             output_ids = {relative: writer.add_topic(topic, OUTPUTS_TYPES[relative],
                                                      qos=OfferedQos.RELIABLE)
                           for relative, topic in outputs.items()}
-            # Per channel object, as in BagCopier: the input it carries (None if none), its
-            # fixed layout (None if not ours), whether it is a truth topic.
-            routes: dict[int, tuple[InputName | None, MessageLayout | None, bool]] = {}
-            for message in copier.messages(progress=progress, should_stop=should_stop):
-                channel = message.channel
-                log_time = message.log_time_ns
-                route = routes.get(id(channel))
-                if route is None:
-                    route = routes[id(channel)] = (inputs.get(channel.topic),
-                                                   layouts.get(channel.key),
-                                                   channel.topic in truth.relative)
-                name, layout, is_truth = route
-                if name is not None:
-                    decoded = None if layout is None else input_from_cdr(
-                        name, layout, message.data, log_time)
-                    if decoded is None:
-                        decoded = to_input(name, reader.decode(message), log_time,
-                                           topic=channel.topic, adapters=adapters)
-                    summary.add_input(decoded)
-                    if log is not None:
-                        log.add_input(decoded)
-                    output = feed(estimator, decoded)
-                    if output is None:
+            encoder = OutputEncoder(OUTPUTS)
+            encoded_ids = tuple(output_ids[output.topic] for output in OUTPUTS)
+            total = reader.message_count or 0
+            index = 0
+            # Per channel object (the reader hands out one per channel and keeps it while it
+            # is open, so its identity is a far cheaper key than its fields): the writer's id
+            # of its copy (-1: a replaced topic), the input it carries (None if none), the codec
+            # of its fixed layout (None if not ours), whether it is a truth topic.
+            routes: dict[int, tuple[int, InputName | None, LayoutCodec | None, bool]] = {}
+            for batch in reader.message_batches():
+                for message in batch:
+                    if should_stop is not None and should_stop():
+                        copier.interrupted = True
+                        break
+                    if progress is not None and total and index % PROGRESS_EVERY == 0:
+                        progress(index / total)
+                    index += 1
+                    channel = message.channel
+                    route = routes.get(id(channel))
+                    if route is None:
+                        layout = layouts.get(channel.key)
+                        route = routes[id(channel)] = (
+                            copier.target(channel), inputs.get(channel.topic),
+                            None if layout is None else codec(layout),
+                            channel.topic in truth.relative)
+                    target, name, layout_codec, is_truth = route
+                    if target < 0:
                         continue
-                    record = output.record
-                    for relative, data in encode_outputs(record, decoded.frame_id).items():
-                        writer.write(output_ids[relative], log_time, data)
-                    summary.add_output(record)
-                    if log is not None:
-                        log.add_output(log_time, record)
-                elif is_truth:
-                    truth.take(message, layout, summary, log)
+                    log_time = message.log_time_ns
+                    writer.write(target, log_time, message.data,
+                                 publish_time_ns=message.publish_time_ns)
+                    copier.copied += 1
+                    if name is not None:
+                        decoded = None if layout_codec is None else input_from_codec(
+                            name, layout_codec, message.data, log_time)
+                        if decoded is None:
+                            decoded = to_input(name, reader.decode(message), log_time,
+                                               topic=channel.topic, adapters=adapters)
+                        summary.add_input(decoded)
+                        if log is not None:
+                            log.add_input(decoded)
+                        output = feed(estimator, decoded)
+                        if output is None:
+                            continue
+                        record = output.record
+                        encoded = encoder.encode(record, decoded.frame_id)
+                        for number in range(len(encoded_ids)):
+                            writer.write(encoded_ids[number], log_time, encoded[number])
+                        summary.add_output(record)
+                        if log is not None:
+                            log.add_output(log_time, record)
+                    elif is_truth:
+                        truth.take(message, layout_codec, summary, log)
+                if copier.interrupted:
+                    break
             summary.copied_messages = copier.copied
         if progress is not None and not copier.interrupted:
             progress(1.0)
@@ -265,24 +286,27 @@ class TruthReader:
         self.relative = {topic: relative for relative, topic in topics.items()}
         """Absolute topic -> relative truth name."""
 
-    def take(self, message: BagMessage, layout: MessageLayout | None,
+    def take(self, message: BagMessage, layout_codec: LayoutCodec | None,
              summary: SummaryAccumulator, log: ReplayLog | None) -> None:
-        """Decode one truth message and record it."""
+        """Decode one truth message and record it.
+
+        With ``layout_codec`` (its channel's fixed layout), straight from its CDR bytes.
+        """
         relative = self.relative[message.channel.topic]
-        stamp, values = self._decode(message, layout, relative)
+        stamp, values = self._decode(message, layout_codec, relative)
         if relative == 'truth/wheel_loads':
             summary.add_truth_loads(stamp, (float(values[0]), float(values[1]),
                                             float(values[2]), float(values[3])))
         if log is not None:
             log.add_truth(relative, message.log_time_ns, stamp, values)
 
-    def _decode(self, message: BagMessage, layout: MessageLayout | None,
+    def _decode(self, message: BagMessage, layout_codec: LayoutCodec | None,
                 relative: str) -> tuple[int, tuple[Value, ...]]:
-        if layout is not None:
-            decoded = decode(layout, message.data)
+        if layout_codec is not None:
+            decoded = layout_codec.decode_fields(message.data)
             if decoded is not None:
-                header, values = decoded
-                return header.stamp_ns or message.log_time_ns, values
+                stamp_ns, _, values = decoded
+                return stamp_ns or message.log_time_ns, values
         channel: BagChannel = message.channel
         try:
             decoded_message = self._reader.decode(message)
