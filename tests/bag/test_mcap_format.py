@@ -226,3 +226,16 @@ def test_compressed_data_longer_or_shorter_than_said_is_a_format_error() -> None
         cut = dataclasses.replace(chunk, uncompressed_size=len(payload), data=data[:-6])
         with pytest.raises(McapFormatError):
             decompress(cut, 'chunk')
+
+
+def test_reader_and_writer_constants_are_the_formats() -> None:
+    """The literal constants the compiled reader and writer use are mcap_format's values."""
+    from tract_estimator.bag import mcap_reader, mcap_writer
+    from tract_estimator.bag.mcap_format import MESSAGE_FIXED_SIZE, MESSAGE_HEAD, RECORD_HEAD
+
+    reader = (mcap_reader._MESSAGE, mcap_reader._RECORD_HEAD_SIZE,
+              mcap_reader._MESSAGE_FIXED_SIZE)
+    writer = (mcap_writer._MESSAGE, mcap_writer._MESSAGE_FIXED_SIZE,
+              mcap_writer._MESSAGE_HEAD_SIZE)
+    assert reader == (Opcode.MESSAGE, RECORD_HEAD.size, MESSAGE_FIXED_SIZE)
+    assert writer == (Opcode.MESSAGE, MESSAGE_FIXED_SIZE, MESSAGE_HEAD.size)

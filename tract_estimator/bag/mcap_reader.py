@@ -30,7 +30,7 @@ import struct
 import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import IO
+from typing import IO, Final
 
 from tract_estimator.bag.mcap_format import (
     FOOTER_CRC_PREFIX,
@@ -38,6 +38,7 @@ from tract_estimator.bag.mcap_format import (
     MAGIC,
     MESSAGE_FIELDS,
     MESSAGE_FIXED_SIZE,
+    MESSAGE_HEAD,
     RECORD_HEAD,
     AttachmentRecord,
     ChannelRecord,
@@ -64,7 +65,13 @@ from tract_estimator.compiled import register_pickling
 MAX_CHUNK_RECORDS_SIZE = 1 << 31
 """Largest uncompressed chunk accepted [bytes]: more is a corrupt size, not a chunk (2 GiB)."""
 
-_MESSAGE = int(Opcode.MESSAGE)
+_MESSAGE: Final = 5
+"""``Opcode.MESSAGE``, a C constant of the compiled module (tests/bag/test_mcap_format.py
+checks it and the two below against mcap_format)."""
+_RECORD_HEAD_SIZE: Final = 9
+"""``RECORD_HEAD.size``."""
+_MESSAGE_FIXED_SIZE: Final = 22
+"""``MESSAGE_FIXED_SIZE``."""
 _SCHEMA = int(Opcode.SCHEMA)
 _CHANNEL = int(Opcode.CHANNEL)
 
@@ -183,12 +190,28 @@ def chunk_contents(data: bytes, what: str, *, definitions: bool) -> ChunkContent
     messages = contents.messages
     head, fields_size = RECORD_HEAD, MESSAGE_FIXED_SIZE
     unpack_head, unpack_fields = head.unpack_from, MESSAGE_FIELDS.unpack_from
+    unpack_message = MESSAGE_HEAD.unpack_from
     position, end = 0, len(data)
     while position < end:
-        if position + head.size > end:
+        if position + _RECORD_HEAD_SIZE > end:
             raise McapFormatError(f'{what}: a record header runs past the end of the chunk')
+        start = position + _RECORD_HEAD_SIZE
+        if data[position] == _MESSAGE and start + _MESSAGE_FIXED_SIZE <= end:
+            # A Message record's head and fields in one call; the checks and their order as
+            # below (the fields read are dropped if the record is too short to hold them).
+            _, length, channel_id, sequence, log_time, publish_time = unpack_message(
+                data, position)
+            position = start + length
+            if position > end:
+                raise McapFormatError(f'{what}: a record of {length} bytes runs past the end '
+                                      'of the chunk')
+            if length < _MESSAGE_FIXED_SIZE:
+                raise McapFormatError(f'{what}: a Message record of {length} bytes is too '
+                                      'short')
+            messages.append((log_time, channel_id, sequence, publish_time,
+                             data[start + _MESSAGE_FIXED_SIZE:position]))
+            continue
         opcode, length = unpack_head(data, position)
-        start = position + head.size
         position = start + length
         if position > end:
             raise McapFormatError(f'{what}: a record of {length} bytes runs past the end of '

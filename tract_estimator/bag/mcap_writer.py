@@ -21,13 +21,12 @@ Positions are counted here rather than asked of the stream, so any binary stream
 from __future__ import annotations
 
 import zlib
-from typing import IO
+from typing import IO, Final
 
 from tract_estimator.bag.mcap_format import (
     FOOTER_CONTENT,
     FOOTER_CRC_PREFIX,
     MAGIC,
-    MESSAGE_FIXED_SIZE,
     MESSAGE_HEAD,
     ChunkIndex,
     Opcode,
@@ -48,7 +47,14 @@ from tract_estimator.bag.mcap_format import (
     pack_summary_offset,
 )
 
-_MESSAGE = int(Opcode.MESSAGE)
+# Literal constants: the compiled module reads them as C constants, not from its globals per
+# message (tests/bag/test_mcap_format.py checks them against mcap_format).
+_MESSAGE: Final = 5
+"""``Opcode.MESSAGE``."""
+_MESSAGE_FIXED_SIZE: Final = 22
+"""``MESSAGE_FIXED_SIZE``."""
+_MESSAGE_HEAD_SIZE: Final = 31
+"""``MESSAGE_HEAD.size``."""
 
 
 class McapWriter:
@@ -69,7 +75,10 @@ class McapWriter:
         self._stream = stream
         self._offset = 0
         self._chunk_size = chunk_size
-        self._chunk = bytearray()
+        self._chunk: list[bytes] = []
+        """The open chunk's records, joined when it is written."""
+        self._chunk_length = 0
+        """Their length [bytes]."""
         self._chunk_messages = 0
         self._chunk_start_time = 0
         self._chunk_end_time = 0
@@ -80,6 +89,7 @@ class McapWriter:
         self._chunk_indexes: list[ChunkIndex] = []
         self._attachment_indexes: list[bytes] = []
         self._metadata_indexes: list[bytes] = []
+        self._pack_message_head = MESSAGE_HEAD.pack
         self.statistics = Statistics()
         """Counts and time range; the Statistics record of the summary. The message count is
         that of the messages written so far, the time range and the per-channel counts those of
@@ -96,9 +106,7 @@ class McapWriter:
         packed = pack_schema(schema_id, name, encoding, data)
         self._schema_records.append(packed)
         self.statistics.schema_count += 1
-        self._chunk += packed
-        if len(self._chunk) > self._chunk_size:
-            self._finish_chunk()
+        self._add_to_chunk(packed)
         return schema_id
 
     def register_channel(self, topic: str, message_encoding: str, schema_id: int,
@@ -108,9 +116,7 @@ class McapWriter:
         packed = pack_channel(channel_id, schema_id, topic, message_encoding, metadata)
         self._channel_records.append(packed)
         self.statistics.channel_count += 1
-        self._chunk += packed
-        if len(self._chunk) > self._chunk_size:
-            self._finish_chunk()
+        self._add_to_chunk(packed)
         return channel_id
 
     def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
@@ -121,18 +127,29 @@ class McapWriter:
             self._chunk_start_time = log_time_ns
         if log_time_ns > self._chunk_end_time:
             self._chunk_end_time = log_time_ns
-        chunk = self._chunk
         entries = self._chunk_entries.get(channel_id)
         if entries is None:
             entries = self._chunk_entries[channel_id] = []
+        offset = self._chunk_length
         entries.append(log_time_ns)
-        entries.append(len(chunk))
+        entries.append(offset)
         self._chunk_messages += 1
-        chunk += MESSAGE_HEAD.pack(
-            _MESSAGE, MESSAGE_FIXED_SIZE + len(data), channel_id, sequence, log_time_ns,
-            log_time_ns if publish_time_ns is None else publish_time_ns)
-        chunk += data
-        if len(chunk) > self._chunk_size:
+        # The record's head and its data as two parts of the chunk, joined once when the
+        # chunk is written (no copy into a growing buffer per message).
+        chunk = self._chunk
+        chunk.append(self._pack_message_head(
+            _MESSAGE, _MESSAGE_FIXED_SIZE + len(data), channel_id, sequence, log_time_ns,
+            log_time_ns if publish_time_ns is None else publish_time_ns))
+        chunk.append(data)
+        self._chunk_length = offset + _MESSAGE_HEAD_SIZE + len(data)
+        if self._chunk_length > self._chunk_size:
+            self._finish_chunk()
+
+    def _add_to_chunk(self, packed: bytes) -> None:
+        """Add a Schema or Channel record to the open chunk, and close it when it is full."""
+        self._chunk.append(packed)
+        self._chunk_length += len(packed)
+        if self._chunk_length > self._chunk_size:
             self._finish_chunk()
 
     def add_metadata(self, name: str, metadata: dict[str, str]) -> None:
@@ -170,7 +187,7 @@ class McapWriter:
         for channel_id, entries in self._chunk_entries.items():
             counts[channel_id] = counts.get(channel_id, 0) + len(entries) // 2
         statistics.chunk_count += 1
-        records = bytes(self._chunk)
+        records = b''.join(self._chunk)
         chunk = pack_chunk(message_start_time=self._chunk_start_time,
                            message_end_time=self._chunk_end_time,
                            uncompressed_size=len(records), uncompressed_crc=zlib.crc32(records),
@@ -191,7 +208,8 @@ class McapWriter:
             chunk_start_offset=chunk_start, chunk_length=len(chunk),
             message_index_offsets=offsets, message_index_length=position - index_start,
             compression='', compressed_size=len(records), uncompressed_size=len(records)))
-        self._chunk = bytearray()
+        self._chunk = []
+        self._chunk_length = 0
         self._chunk_messages = 0
         self._chunk_start_time = self._chunk_end_time = 0
         self._chunk_entries = {}
