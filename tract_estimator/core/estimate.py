@@ -117,7 +117,7 @@ def kinematics(model: VehicleModel, *, engine_torque_nm: float, gear: int,
     gear_state = model.gear(gear)
     radius = model.tire_radius_m
     engine_braking = gear_state.direction != 0 and engine_torque_nm < 0.0
-    speed = vehicle_speed_mps(model.params.drivetrain.layout, wheel_speeds_radps, radius,
+    speed = vehicle_speed_mps(model.layout, wheel_speeds_radps, radius,
                               engine_braking=engine_braking)
     if abs(speed) >= STANDSTILL_SPEED_MPS:
         travel = 1 if speed > 0.0 else -1

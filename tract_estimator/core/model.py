@@ -25,7 +25,7 @@ from tract_estimator.core.driveline import (
     unknown_gear_message,
 )
 from tract_estimator.core.errors import OperatingPointError
-from tract_estimator.core.params import AxleType, Differential, TractionParams
+from tract_estimator.core.params import AxleType, Differential, Layout, TractionParams
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,6 +78,18 @@ class VehicleModel:
         gears: :class:`GearModel` per gear index, reverse and neutral included.
         drive_weights: Each wheel's share of the drive, front_left .. rear_right: half its
             axle's share (0 for an undriven wheel); they sum to 1.
+        driven_wheels: Which wheels the engine drives, front_left .. rear_right (those with
+            a drive weight).
+        layout: The drivetrain layout (``drivetrain.layout``).
+        friction_coefficient: Peak friction coefficient of the road the model was built for
+            (``road.friction_coefficient``).
+        wheel_inertia_kgm2: I_w of one wheel [kg m^2] (``vehicle.wheel_inertia_kgm2``).
+        pitch_frequency_hz: The body's pitch mode [Hz], 0 for none
+            (``vehicle.pitch_frequency_hz``).
+        pitch_damping_ratio: Its damping ratio (``vehicle.pitch_damping_ratio``).
+
+    The last five are copies of parameters that the per-sample code reads: from here they are
+    native fields of the compiled model rather than attributes of the parameter objects.
     """
 
     params: TractionParams
@@ -96,6 +108,12 @@ class VehicleModel:
     rear: AxleModel
     gears: dict[int, GearModel]
     drive_weights: tuple[float, float, float, float]
+    driven_wheels: tuple[bool, bool, bool, bool]
+    layout: Layout
+    friction_coefficient: float
+    wheel_inertia_kgm2: float
+    pitch_frequency_hz: float
+    pitch_damping_ratio: float
 
     @classmethod
     def from_params(cls, params: TractionParams) -> VehicleModel:
@@ -129,6 +147,7 @@ class VehicleModel:
         grade = road.grade_rad
         gears = {gear: gear_model(vehicle, drivetrain, gear)
                  for gear in (REVERSE, NEUTRAL, *range(1, drivetrain.gear_count + 1))}
+        weights = (0.5 * front_share, 0.5 * front_share, 0.5 * rear_share, 0.5 * rear_share)
         return cls(
             params=params,
             mass_kg=vehicle.mass_kg,
@@ -147,20 +166,15 @@ class VehicleModel:
             front=front,
             rear=rear,
             gears=gears,
-            drive_weights=(0.5 * front_share, 0.5 * front_share, 0.5 * rear_share,
-                           0.5 * rear_share),
+            drive_weights=weights,
+            driven_wheels=(weights[0] > 0.0, weights[1] > 0.0, weights[2] > 0.0,
+                           weights[3] > 0.0),
+            layout=drivetrain.layout,
+            friction_coefficient=road.friction_coefficient,
+            wheel_inertia_kgm2=vehicle.wheel_inertia_kgm2,
+            pitch_frequency_hz=vehicle.pitch_frequency_hz,
+            pitch_damping_ratio=vehicle.pitch_damping_ratio,
         )
-
-    @property
-    def friction_coefficient(self) -> float:
-        """Peak friction coefficient of the road the model was built for."""
-        return self.params.road.friction_coefficient
-
-    @property
-    def driven_wheels(self) -> tuple[bool, bool, bool, bool]:
-        """Which wheels the engine drives, front_left .. rear_right."""
-        weights = self.drive_weights
-        return (weights[0] > 0.0, weights[1] > 0.0, weights[2] > 0.0, weights[3] > 0.0)
 
     @property
     def pitch_slope(self) -> float:

@@ -124,7 +124,7 @@ def raw_forces_n(model: VehicleModel, gear: GearModel, engine_torque_nm: float,
             slower).
         loads_n: Normal loads [N] that share a locked or held axle's force between its wheels.
     """
-    inertia = model.params.vehicle.wheel_inertia_kgm2
+    inertia = model.wheel_inertia_kgm2
     radius = model.tire_radius_m
     weights = model.drive_weights
     input_accel = (weights[0] * accelerations_radps2[0] + weights[1] * accelerations_radps2[1]

@@ -412,7 +412,7 @@ class Estimator:
         # The normal loads the tires carry now: the body's, when it pitches.
         body = self._pitch
         load_force = body.force_n if body is not None and (
-            model.params.vehicle.pitch_frequency_hz > 0.0) else force
+            model.pitch_frequency_hz > 0.0) else force
         loads = wheel_loads(model, load_force, direction=state.travel,
                             speed_mps=magnitude).as_tuple()
         # The drive direction: the gear's while the engine drives, the other while it brakes.
@@ -445,8 +445,8 @@ class Estimator:
         The mode starts afresh at the first sample and after a gap of more than
         ``estimator.friction.max_gap_s``.
         """
-        vehicle = self.model.params.vehicle
-        if vehicle.pitch_frequency_hz <= 0.0:
+        model = self.model
+        if model.pitch_frequency_hz <= 0.0:
             return estimate.loads.as_tuple()
         dt = (stamp_ns - self._pitch_stamp_ns) * 1e-9
         body = self._pitch
@@ -454,27 +454,38 @@ class Estimator:
             body = PitchState.at_rest(estimate.transmitted_force_n)
         else:
             body = pitch_step(body, estimate.transmitted_force_n, dt,
-                              frequency_hz=vehicle.pitch_frequency_hz,
-                              damping_ratio=vehicle.pitch_damping_ratio)
+                              frequency_hz=model.pitch_frequency_hz,
+                              damping_ratio=model.pitch_damping_ratio)
         self._pitch, self._pitch_stamp_ns = body, stamp_ns
-        return wheel_loads(self.model, body.force_n, direction=state.travel,
+        return wheel_loads(model, body.force_n, direction=state.travel,
                            speed_mps=abs(state.speed_mps)).as_tuple()
+
+    def _check_input(self, name: InputName,
+                     last: TorqueSample | GearSample | WheelSpeedSample | None,
+                     timeout_s: float, stamp_ns: int, stale: list[str],
+                     invalid: list[str]) -> None:
+        """Why input ``name`` is stale or invalid at ``stamp_ns``, appended to the lists."""
+        if last is None:
+            stale.append(self._dropped.get(name, f'{name}: none received yet'))
+        elif (stamp_ns - last.stamp_ns) * 1e-9 > timeout_s:
+            stale.append(f'{name}: {(stamp_ns - last.stamp_ns) * 1e-9:.3f} s old, '
+                         f'timeout {timeout_s:g} s')
+        stats = self.stats[name]
+        if stats.latest_rejected:
+            invalid.append(f'{name}: {stats.last_rejection}')
 
     def _evaluate(self, stamp_ns: int) -> EstimatorOutput:
         latest, settings = self._latest, self.settings
         stale: list[str] = []
         invalid: list[str] = []
-        for name, last, timeout_s in (
-                (InputName.ENGINE_TORQUE, latest.torque, settings.engine_torque_timeout_s),
-                (InputName.GEAR, latest.gear, settings.gear_timeout_s),
-                (InputName.WHEEL_SPEEDS, latest.wheel_speeds, settings.wheel_speeds_timeout_s)):
-            if last is None:
-                stale.append(self._dropped.get(name, f'{name}: none received yet'))
-            elif (stamp_ns - last.stamp_ns) * 1e-9 > timeout_s:
-                stale.append(f'{name}: {(stamp_ns - last.stamp_ns) * 1e-9:.3f} s old, '
-                             f'timeout {timeout_s:g} s')
-            if self.stats[name].latest_rejected:
-                invalid.append(f'{name}: {self.stats[name].last_rejection}')
+        # One call per input, in this order (a loop over a tuple of them would box each
+        # timeout and build four tuples per sample in the compiled module).
+        self._check_input(InputName.ENGINE_TORQUE, latest.torque,
+                          settings.engine_torque_timeout_s, stamp_ns, stale, invalid)
+        self._check_input(InputName.GEAR, latest.gear, settings.gear_timeout_s, stamp_ns,
+                          stale, invalid)
+        self._check_input(InputName.WHEEL_SPEEDS, latest.wheel_speeds,
+                          settings.wheel_speeds_timeout_s, stamp_ns, stale, invalid)
         torque = latest.torque.torque_nm if latest.torque else 0.0
         gear = latest.gear.gear if latest.gear else 0
         speeds = latest.wheel_speeds.wheel_speeds_radps if latest.wheel_speeds else (
