@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from array import array
 from dataclasses import dataclass, field
+from typing import Final
 
 import numpy as np
 
@@ -62,6 +63,11 @@ TRUTH_MATCH_TOLERANCE_NS = 10_000_000
 
 
 _KIND_ORDER = {kind: index for index, kind in enumerate(EventKind)}
+# The kinds as constants of the compiled module (EventKind's members are attributes of a
+# class of plain Python, looked up at each use otherwise).
+_OVER_LIMIT: Final = EventKind.OVER_LIMIT
+_WHEELSPIN: Final = EventKind.WHEELSPIN
+_FRICTION_DROP: Final = EventKind.FRICTION_DROP
 
 
 class _Episode:
@@ -133,6 +139,7 @@ class SummaryAccumulator:
         """Start with nothing seen; keep OK outputs' loads only to ``compare_truth``."""
         self.copied_messages = 0
         self.settings = settings or SummarySettings()
+        self._slip_threshold = self.settings.slip_threshold
         self._compare_truth = compare_truth
         self._driven = driven_wheels
         self._prior = prior_friction_coefficient
@@ -210,13 +217,13 @@ class SummaryAccumulator:
             slip = drive_slip(record.slip_ratio, self._driven, record.gear)
             if self._peak_slip is None or slip > self._peak_slip:
                 self._peak_slip, self._peak_slip_stamp_ns = slip, stamp
-            spinning = slip > self.settings.slip_threshold
+            spinning = slip > self._slip_threshold
             friction = record.friction_coefficient
             if self._min_friction is None or friction < self._min_friction:
                 self._min_friction = friction
-            self._episode(EventKind.OVER_LIMIT, margin < 0.0, record, slip)
-            self._episode(EventKind.WHEELSPIN, spinning, record, slip)
-            self._episode(EventKind.FRICTION_DROP, friction < self._drop_below, record, slip)
+            self._episode(_OVER_LIMIT, margin < 0.0, record, slip)
+            self._episode(_WHEELSPIN, spinning, record, slip)
+            self._episode(_FRICTION_DROP, friction < self._drop_below, record, slip)
             if self._compare_truth:
                 self._ok_stamps.append(stamp)
                 self._ok_loads.extend(record.wheel_loads_n)
