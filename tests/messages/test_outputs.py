@@ -14,7 +14,11 @@ from tract_estimator.messages.cdr import decode, encode
 from tract_estimator.messages.layouts import LAYOUTS, Primitive, layout_of
 from tract_estimator.messages.outputs import (
     OUTPUTS,
+    TORQUE_CAP,
     OutputEncoder,
+    OutputTopic,
+    _agrees,
+    direct_values,
     encode_outputs,
     message_columns,
     record_from_values,
@@ -132,3 +136,16 @@ def test_record_survives_cdr(loads: tuple[float, float, float, float],
     assert again == record
     assert all(math.copysign(1.0, a) == math.copysign(1.0, b)
                for a, b in zip(again.wheel_loads_n, record.wheel_loads_n, strict=True))
+
+
+@pytest.mark.parametrize('output', OUTPUTS, ids=[output.topic for output in OUTPUTS])
+def test_every_topic_has_written_out_values_that_agree(output: OutputTopic) -> None:
+    """The encoder's fast values function of each topic is there and gives the table's values."""
+    assert direct_values(output) is not None
+
+
+def test_written_out_values_that_disagree_are_not_used() -> None:
+    """A values function that swaps two fields, or lacks one, does not pass the probe."""
+    assert not _agrees(lambda record: (record.cap_active, record.torque_cap_nm), TORQUE_CAP)
+    assert not _agrees(lambda record: (record.torque_cap_nm,), TORQUE_CAP)
+    assert _agrees(lambda record: (record.torque_cap_nm, record.cap_active), TORQUE_CAP)

@@ -7,7 +7,10 @@ used by offline replay, the simulator's and the prototype's bags), the record ba
 node's messages (:func:`record_from_values`), the node's rclpy messages
 (:mod:`tract_estimator.ros.conversions`), the CSV columns and the plots
 (:mod:`tract_estimator.replay.tables`). A new output field is one line here (and one in the
-``.msg`` file and :mod:`tract_estimator.messages.layouts`).
+``.msg`` file and :mod:`tract_estimator.messages.layouts`); the topic's written-out values
+function (``_DIRECT_VALUES``, what the encoder uses per record) must then follow, or the
+encoder falls back to the table's getters (``tests/messages/test_outputs.py`` fails until it
+does).
 """
 
 from __future__ import annotations
@@ -201,6 +204,71 @@ def _parts(output: OutputTopic) -> tuple[_Part, ...]:
     return tuple(parts)
 
 
+def _torque_cap_values(record: OutputRecord) -> tuple[Value, ...]:
+    return (record.torque_cap_nm, record.cap_active)
+
+
+def _traction_state_values(record: OutputRecord) -> tuple[Value, ...]:
+    slip = record.slip_ratio
+    return (record.drive_force_n, record.traction_limit_n, record.margin, record.speed_mps,
+            record.accel_mps2, record.friction_coefficient, slip[0], slip[1], slip[2], slip[3],
+            record.status)
+
+
+def _wheel_loads_values(record: OutputRecord) -> tuple[Value, ...]:
+    return record.wheel_loads_n
+
+
+def _friction_estimate_values(record: OutputRecord) -> tuple[Value, ...]:
+    return (record.friction_coefficient, record.friction_std, record.friction_lower_bound,
+            record.friction_utilization, record.friction_source)
+
+
+_DIRECT_VALUES: Final[dict[str, _Part]] = {
+    TORQUE_CAP.topic: _torque_cap_values,
+    TRACTION_STATE.topic: _traction_state_values,
+    WHEEL_LOADS.topic: _wheel_loads_values,
+    FRICTION_ESTIMATE.topic: _friction_estimate_values,
+}
+"""Each topic's :meth:`OutputTopic.values` written out: attribute reads of the compiled record
+instead of ``attrgetter`` calls. Used only where they agree with the table on a probe record
+(:func:`_agrees`), so the table stays what says which field carries what."""
+
+
+def _probe_record() -> OutputRecord:
+    """A record whose every published value differs from every other (types included)."""
+    return OutputRecord(
+        stamp_ns=1, status=Status.INVALID, wheel_loads_n=(0.125, 1.125, 2.125, 3.125),
+        drive_force_n=4.125, traction_limit_n=5.125, margin=6.125, speed_mps=7.125,
+        accel_mps2=8.125, friction_coefficient=9.125, slip_ratio=(10.125, 11.125, 12.125,
+                                                                   13.125),
+        torque_cap_nm=14.125, cap_active=False, engine_torque_nm=15.125, gear=3,
+        friction_std=16.125, friction_lower_bound=17.125, friction_utilization=18.125,
+        friction_source=FrictionSource.LOWER_BOUND)
+
+
+def _agrees(values: _Part, output: OutputTopic) -> bool:
+    """Whether ``values`` gives ``output.values`` (the same objects' types and values)."""
+    try:
+        record = _probe_record()
+        expected, got = output.values(record), values(record)
+    except (AttributeError, IndexError, TypeError):
+        return False
+    return [(type(value), value) for value in got] == [
+        (type(value), value) for value in expected]
+
+
+def direct_values(output: OutputTopic) -> _Part | None:
+    """The written-out values function of ``output``, if there is one and it agrees."""
+    values = _DIRECT_VALUES.get(output.topic)
+    return values if values is not None and _agrees(values, output) else None
+
+
+def _direct_or_parts(output: OutputTopic) -> tuple[_Part, ...]:
+    direct = direct_values(output)
+    return (direct,) if direct is not None else _parts(output)
+
+
 _Pack = Callable[..., bytes]
 _FramePlan = tuple[tuple[_Pack, bytes, int, tuple[_Part, ...]], ...]
 """Per topic: the whole-message ``struct`` packer for one frame id, the frame id's bytes,
@@ -215,8 +283,9 @@ class OutputEncoder:
     The same bytes as :func:`~tract_estimator.messages.cdr.encode` of each topic's
     :meth:`OutputTopic.values` (``tests/messages/test_outputs.py``), with the getters and
     structs precompiled: what the node, offline replay and :func:`encode_outputs` use per
-    record. The stamp is split (and checked) once per record, and the structs of all topics
-    are found with one lookup of the frame id.
+    record. The stamp is split (and checked) once per record, the structs of all topics are
+    found with one lookup of the frame id, and each topic's values come from its written-out
+    function (:func:`direct_values`) where it agrees with the table.
 
     Args:
         outputs: The topics, in publishing order.
@@ -234,7 +303,7 @@ class OutputEncoder:
         self.outputs = tuple(outputs)
         self._check_stamps = check_stamps
         self._codecs = tuple(LayoutCodec(output.layout) for output in self.outputs)
-        self._parts = tuple(_parts(output) for output in self.outputs)
+        self._parts = tuple(_direct_or_parts(output) for output in self.outputs)
         self._frames: dict[str, _FramePlan] = {}
 
     def _plan(self, frame_id: str) -> _FramePlan:
