@@ -128,9 +128,23 @@ def pack_channel(channel_id: int, schema_id: int, topic: str, message_encoding: 
 def pack_chunk(*, message_start_time: int, message_end_time: int, uncompressed_size: int,
                uncompressed_crc: int, compression: str, data: bytes) -> bytes:
     """A Chunk record holding ``data`` (the records, compressed with ``compression``)."""
-    return record(Opcode.CHUNK, _CHUNK_HEAD.pack(message_start_time, message_end_time,
-                                                 uncompressed_size, uncompressed_crc)
-                  + _string(compression) + _U64.pack(len(data)) + data)
+    return pack_chunk_head(message_start_time=message_start_time,
+                           message_end_time=message_end_time,
+                           uncompressed_size=uncompressed_size,
+                           uncompressed_crc=uncompressed_crc, compression=compression,
+                           data_size=len(data)) + data
+
+
+def pack_chunk_head(*, message_start_time: int, message_end_time: int, uncompressed_size: int,
+                    uncompressed_crc: int, compression: str, data_size: int) -> bytes:
+    """A Chunk record up to its data of ``data_size`` bytes: the record is this, then the data.
+
+    For a writer that writes the two apart, without copying the data into the record.
+    """
+    fields = (_CHUNK_HEAD.pack(message_start_time, message_end_time, uncompressed_size,
+                               uncompressed_crc)
+              + _string(compression) + _U64.pack(data_size))
+    return RECORD_HEAD.pack(Opcode.CHUNK, len(fields) + data_size) + fields
 
 
 def pack_message_index(channel_id: int, entries: list[int]) -> bytes:

@@ -34,7 +34,7 @@ from tract_estimator.bag.mcap_format import (
     pack_attachment,
     pack_attachment_index,
     pack_channel,
-    pack_chunk,
+    pack_chunk_head,
     pack_chunk_index,
     pack_data_end,
     pack_footer,
@@ -188,12 +188,15 @@ class McapWriter:
             counts[channel_id] = counts.get(channel_id, 0) + len(entries) // 2
         statistics.chunk_count += 1
         records = b''.join(self._chunk)
-        chunk = pack_chunk(message_start_time=self._chunk_start_time,
-                           message_end_time=self._chunk_end_time,
-                           uncompressed_size=len(records), uncompressed_crc=zlib.crc32(records),
-                           compression='', data=records)
+        head = pack_chunk_head(message_start_time=self._chunk_start_time,
+                               message_end_time=self._chunk_end_time,
+                               uncompressed_size=len(records),
+                               uncompressed_crc=zlib.crc32(records), compression='',
+                               data_size=len(records))
         chunk_start = self._offset
-        self._write(chunk)
+        self._write(head)  # then the records themselves: not copied into one record
+        self._write(records)
+        chunk_length = len(head) + len(records)
         index_start = position = self._offset
         offsets: dict[int, int] = {}
         indexes = []
@@ -205,7 +208,7 @@ class McapWriter:
         self._write(b''.join(indexes))
         self._chunk_indexes.append(ChunkIndex(
             message_start_time=self._chunk_start_time, message_end_time=self._chunk_end_time,
-            chunk_start_offset=chunk_start, chunk_length=len(chunk),
+            chunk_start_offset=chunk_start, chunk_length=chunk_length,
             message_index_offsets=offsets, message_index_length=position - index_start,
             compression='', compressed_size=len(records), uncompressed_size=len(records)))
         self._chunk = []
