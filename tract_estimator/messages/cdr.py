@@ -103,6 +103,22 @@ def _body_struct(layout: MessageLayout, frame_id_size: int) -> tuple[struct.Stru
     return struct.Struct(f'<{body}'), start
 
 
+_INT32_LIMIT: Final = 1 << 31
+"""The smallest uint32 whose bits are a negative int32."""
+
+
+def _u32(data: bytes, offset: int) -> int:
+    """The little-endian uint32 at ``offset`` of ``data``."""
+    return (data[offset] | data[offset + 1] << 8 | data[offset + 2] << 16
+            | data[offset + 3] << 24)
+
+
+def _bytes_at(data: bytes, offset: int, expected: bytes, size: int) -> bool:
+    """Whether the ``size`` bytes of ``data`` at ``offset`` are ``expected``."""
+    return len(expected) == size and all(data[offset + index] == expected[index]
+                                         for index in range(size))
+
+
 def split_stamp(stamp_ns: int) -> tuple[int, int]:
     """A stamp in integer nanoseconds as ``builtin_interfaces/Time`` ``(sec, nanosec)``."""
     return divmod(stamp_ns, _NS_PER_S)
@@ -128,6 +144,8 @@ class LayoutCodec:
         self.layout = layout
         self._packers: dict[str, tuple[struct.Struct, bytes, int]] = {}
         self._bodies: dict[int, tuple[struct.Struct, int, int]] = {}
+        self._last_frame: tuple[bytes, str] = (b'', '')
+        """The frame id of the last message decoded, as bytes and as text."""
 
     def encode(self, stamp_ns: int, frame_id: str, values: Sequence[Value], *,
                check_stamp: bool = True) -> bytes:
@@ -179,8 +197,10 @@ class LayoutCodec:
         length = len(data)
         if length < _HEAD_SIZE or data[0] != 0 or data[1] != 1 or data[2] != 0:
             return None
-        _, sec, nanosec, size = _HEAD.unpack_from(data)
-        if sec < 0 or nanosec >= _NS_PER_S:
+        # The header's three uint32 read byte by byte (compiled: no struct call, no tuple),
+        # what _HEAD.unpack_from gives; ``int32 sec`` is negative when its top bit is set.
+        sec, nanosec, size = _u32(data, 4), _u32(data, 8), _u32(data, 12)
+        if sec >= _INT32_LIMIT or nanosec >= _NS_PER_S:
             return None
         body = self._bodies.get(size)
         if body is None:
@@ -198,10 +218,15 @@ class LayoutCodec:
             return None
         if data[start - 1] != 0:
             return None
-        try:
-            frame_id = data[_HEAD_SIZE:start - 1].decode('utf-8')
-        except UnicodeDecodeError:
-            return None
+        known, frame_id = self._last_frame
+        if not _bytes_at(data, _HEAD_SIZE, known, size - 1):
+            # Another frame id than the previous message's: decode it (once per change).
+            encoded = data[_HEAD_SIZE:start - 1]
+            try:
+                frame_id = encoded.decode('utf-8')
+            except UnicodeDecodeError:
+                return None
+            self._last_frame = (encoded, frame_id)
         return sec * _NS_PER_S + nanosec, frame_id, unpacker.unpack_from(data, start)
 
     def decode(self, data: bytes) -> tuple[DecodedHeader, tuple[Value, ...]] | None:
