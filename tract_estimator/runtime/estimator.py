@@ -24,7 +24,6 @@ Status of each output, in order of precedence:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Final
@@ -48,7 +47,7 @@ from tract_estimator.core.params import TractionParams
 from tract_estimator.core.pitch import PitchState, pitch_step
 from tract_estimator.core.ranges import ESTIMATOR_RANGES, check
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS
-from tract_estimator.runtime.finite import non_finite_values
+from tract_estimator.runtime.finite import is_finite, non_finite_values
 from tract_estimator.runtime.outputs import OutputRecord, Status, WheelQuad
 from tract_estimator.runtime.timing import StampClock, tolerance_ns
 
@@ -254,6 +253,9 @@ class Estimator:
     _friction: FrictionState = field(init=False)
     _pitch: PitchState | None = field(init=False)
     _pitch_stamp_ns: int = field(init=False)
+    _limit_settings: EstimatorSettings | None = field(init=False)
+    _limit_ns: int = field(init=False)
+    _observer_force_n: float = field(init=False)
 
     def __post_init__(self) -> None:
         """Build the vehicle model once and start with empty input statistics."""
@@ -262,6 +264,8 @@ class Estimator:
         self.clock = StampClock()
         self._latest = _Latest()
         self._dropped = {}
+        self._limit_settings, self._limit_ns = None, 0
+        self._observer_force_n = 0.0
         self._restart_friction()
 
     def _restart_friction(self) -> None:
@@ -270,6 +274,14 @@ class Estimator:
         self._friction = initial_state(self.model.friction_coefficient, self.settings.friction)
         self._pitch = None
         self._pitch_stamp_ns = 0
+
+    def _future_limit_ns(self) -> int:
+        """``tolerance_ns(settings.max_future_s)``, computed once per settings object."""
+        settings = self.settings
+        if settings is not self._limit_settings:
+            self._limit_settings = settings
+            self._limit_ns = tolerance_ns(settings.max_future_s)
+        return self._limit_ns
 
     @property
     def friction(self) -> FrictionState:
@@ -301,11 +313,12 @@ class Estimator:
         """Take a torque sample; False when it was rejected."""
         stats = self.stats[InputName.ENGINE_TORQUE]
         limit = self.settings.max_abs_torque_nm
-        if not math.isfinite(sample.torque_nm) or abs(sample.torque_nm) > limit:
+        if not is_finite(sample.torque_nm) or abs(sample.torque_nm) > limit:
             stats.reject(f'torque_nm = {sample.torque_nm!r}: must be finite, within '
                          f'+-{limit:g} N m')
             return False
-        if ahead := self.clock.future_problem(sample.stamp_ns, self.settings.max_future_s):
+        if ahead := self.clock.future_problem(sample.stamp_ns, self.settings.max_future_s,
+                                              limit_ns=self._future_limit_ns()):
             stats.reject(ahead)
             return False
         stats.accept(sample.stamp_ns)
@@ -318,7 +331,8 @@ class Estimator:
         if sample.gear not in self.model.gears:
             stats.reject(unknown_gear_message(sample.gear, self.params.drivetrain.gear_count))
             return False
-        if ahead := self.clock.future_problem(sample.stamp_ns, self.settings.max_future_s):
+        if ahead := self.clock.future_problem(sample.stamp_ns, self.settings.max_future_s,
+                                              limit_ns=self._future_limit_ns()):
             stats.reject(ahead)
             return False
         stats.accept(sample.stamp_ns)
@@ -327,12 +341,13 @@ class Estimator:
 
     def on_wheel_speeds(self, sample: WheelSpeedSample) -> EstimatorOutput:
         """Take a wheel-speed sample and evaluate the model: one output per call."""
-        if why := self.clock.advance(sample.stamp_ns, self.settings.max_future_s):
+        if why := self.clock.advance(sample.stamp_ns, self.settings.max_future_s,
+                                     limit_ns=self._future_limit_ns()):
             self._drop_ahead_of(sample.stamp_ns, why)
         stats = self.stats[InputName.WHEEL_SPEEDS]
         limit = self.settings.max_abs_wheel_speed_radps
         bad = [speed for speed in sample.wheel_speeds_radps
-               if not (math.isfinite(speed) and abs(speed) <= limit)]
+               if not (is_finite(speed) and abs(speed) <= limit)]
         if bad:
             stats.reject(f'wheel speed {bad[0]!r}: must be finite, within +-{limit:g} rad/s')
         else:
@@ -397,7 +412,8 @@ class Estimator:
         driven = model.driven_wheels
         observer = self._observer
         magnitude = abs(state.speed_mps)
-        previous_force = observer.driven_force_n(driven) if (
+        # The previous state's driven force, as computed for it at the previous sample.
+        previous_force = self._observer_force_n if (
             observer is not None and observer.primed) else 0.0
         split_loads = wheel_loads(model, previous_force, direction=state.travel,
                                   speed_mps=magnitude).as_tuple()
@@ -408,7 +424,7 @@ class Estimator:
             max_gap_s=friction_settings.max_gap_s)
         if not observer.primed:
             return None
-        force = observer.driven_force_n(driven)
+        force = self._observer_force_n = observer.driven_force_n(driven)
         # The normal loads the tires carry now: the body's, when it pitches.
         body = self._pitch
         load_force = body.force_n if body is not None and (

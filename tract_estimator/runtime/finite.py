@@ -13,6 +13,18 @@ if TYPE_CHECKING:
     from tract_estimator.core.estimate import Estimate
 
 
+def is_finite(value: float) -> bool:
+    """``math.isfinite(value)``, from the two checks mypyc compiles to C calls.
+
+    (mypyc calls ``math.isfinite`` itself through the interpreter, ``isinf`` and ``isnan`` not.)
+    """
+    return not (math.isinf(value) or math.isnan(value))
+
+
+def _all_finite(values: Sequence[float]) -> bool:
+    return all(is_finite(value) for value in values)  # mypyc compiles all() of a generator
+
+
 def non_finite_values(estimate: Estimate, gear: int, *,
                       loads: Sequence[float] | None = None,
                       friction: Sequence[float] = ()) -> str:
@@ -25,12 +37,12 @@ def non_finite_values(estimate: Estimate, gear: int, *,
     """
     published_loads = estimate.loads.as_tuple() if loads is None else tuple(loads)
     cap = estimate.torque_cap_nm
-    cap_ok = math.isfinite(cap) or (gear == NEUTRAL and cap == math.inf)
-    # One sum is non-finite as soon as one term is (inf - inf is NaN): the cheap check first.
-    if cap_ok and math.isfinite(
-            sum(published_loads) + estimate.drive_force_n + estimate.limit.force_n
-            + estimate.margin + estimate.speed_mps + estimate.accel_mps2
-            + sum(estimate.slip_ratio) + sum(friction)):
+    cap_ok = is_finite(cap) or (gear == NEUTRAL and cap == math.inf)
+    # The common case first: every value finite, checked one by one in compiled code.
+    if (cap_ok and _all_finite(published_loads) and is_finite(estimate.drive_force_n)
+            and is_finite(estimate.limit.force_n) and is_finite(estimate.margin)
+            and is_finite(estimate.speed_mps) and is_finite(estimate.accel_mps2)
+            and _all_finite(estimate.slip_ratio) and _all_finite(friction)):
         return ''
     values = {'loads': published_loads, 'drive_force_n': (estimate.drive_force_n,),
               'traction_limit_n': (estimate.limit.force_n,), 'margin': (estimate.margin,),

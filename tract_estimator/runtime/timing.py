@@ -40,25 +40,37 @@ class StampClock:
     jumps: int = 0
     last_jump: str = ''
 
-    def future_problem(self, stamp_ns: int, max_future_s: float) -> str | None:
-        """Why a torque or gear stamped ``stamp_ns`` is too far ahead, or None if it is not."""
+    def future_problem(self, stamp_ns: int, max_future_s: float, *,
+                       limit_ns: int | None = None) -> str | None:
+        """Why a torque or gear stamped ``stamp_ns`` is too far ahead, or None if it is not.
+
+        ``limit_ns``: ``tolerance_ns(max_future_s)`` when the caller has it already.
+        """
         newest_ns = self.newest_ns
-        if newest_ns is None or stamp_ns - newest_ns <= tolerance_ns(max_future_s):
+        if newest_ns is None:
+            return None
+        if limit_ns is None:
+            limit_ns = tolerance_ns(max_future_s)
+        if stamp_ns - newest_ns <= limit_ns:
             return None
         return (f'stamp {(stamp_ns - newest_ns) / _NS_PER_S:.3f} s ahead of the newest wheel '
                 f'speeds: more than estimator.max_future_s = {max_future_s:g} s')
 
-    def advance(self, stamp_ns: int, max_future_s: float) -> str | None:
+    def advance(self, stamp_ns: int, max_future_s: float, *,
+                limit_ns: int | None = None) -> str | None:
         """Take a wheel-speed stamp as "now".
 
         Returns None normally. At the first stamp, and when the stamps went back by more than
         ``max_future_s``, returns why samples stamped further ahead than that must be dropped.
+        ``limit_ns``: ``tolerance_ns(max_future_s)`` when the caller has it already.
         """
         newest_ns = self.newest_ns
         self.newest_ns = stamp_ns
         if newest_ns is None:
             return f'more than estimator.max_future_s = {max_future_s:g} s'
-        if stamp_ns >= newest_ns - tolerance_ns(max_future_s):
+        if limit_ns is None:
+            limit_ns = tolerance_ns(max_future_s)
+        if stamp_ns >= newest_ns - limit_ns:
             self.newest_ns = max(newest_ns, stamp_ns)
             return None
         self.jumps += 1
