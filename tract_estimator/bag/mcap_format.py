@@ -15,6 +15,8 @@ committed bags regenerate byte for byte; nothing here imports ``mcap``.
 from __future__ import annotations
 
 import struct
+import sys
+from array import array
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -67,6 +69,9 @@ FOOTER_SIZE = RECORD_HEAD.size + FOOTER_CONTENT.size
 FOOTER_CRC_PREFIX = struct.Struct('<BQQQ')
 """What the summary CRC covers of the footer: opcode, length, the two offsets."""
 
+_BIG_ENDIAN = sys.byteorder == 'big'
+"""Whether ``array('Q')`` (C unsigned long long: 8 bytes wherever CPython runs) needs its
+bytes swapped to be little-endian."""
 _U16 = struct.Struct('<H')
 _U32 = struct.Struct('<I')
 _U64 = struct.Struct('<Q')
@@ -149,8 +154,13 @@ def pack_chunk_head(*, message_start_time: int, message_end_time: int, uncompres
 
 def pack_message_index(channel_id: int, entries: list[int]) -> bytes:
     """A MessageIndex record; ``entries`` is flat: log time, offset, log time, offset, ..."""
+    # An array of uint64 (what struct.pack(f'<{n}Q', *entries) gives, without a tuple of n
+    # arguments and a struct compiled per length).
+    packed = array('Q', entries)
+    if _BIG_ENDIAN:
+        packed.byteswap()
     return record(Opcode.MESSAGE_INDEX, _U16.pack(channel_id) + _U32.pack(len(entries) * 8)
-                  + struct.pack(f'<{len(entries)}Q', *entries))
+                  + packed.tobytes())
 
 
 @dataclass(frozen=True, slots=True)
