@@ -50,6 +50,9 @@ WheelQuad = tuple[float, float, float, float]
 
 MIN_FRICTION_COEFFICIENT: Final = 0.02
 """Lowest estimate the online estimator publishes: below glare ice (~0.05)."""
+_MAX_FRICTION_COEFFICIENT: Final = MAX_FRICTION_COEFFICIENT
+"""``core.params.MAX_FRICTION_COEFFICIENT`` as a constant of the compiled module (core.params is
+plain Python, whose names the compiled code would look up per sample)."""
 
 
 class FrictionMode(StrEnum):
@@ -556,7 +559,7 @@ def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: 
         for track in spinning:
             if track.episode_ratio < lowest:
                 lowest = track.episode_ratio
-        peak = min(max(lowest, MIN_FRICTION_COEFFICIENT), MAX_FRICTION_COEFFICIENT)
+        peak = min(max(lowest, MIN_FRICTION_COEFFICIENT), _MAX_FRICTION_COEFFICIENT)
         estimate = max(peak * (1.0 - settings.peak_reserve), MIN_FRICTION_COEFFICIENT)
         lower_bound = 0.0 if started else state.lower_bound * forget
         settled = [track.ratio for track in spinning if not track.settling]
@@ -587,7 +590,7 @@ def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: 
                                               lower_bound, 0.0)
     std = (settings.peak_relative_std * peak if source is FrictionSource.PEAK
            else _blended_std(settings, estimate, prior, identified, source))
-    estimate = min(max(estimate, MIN_FRICTION_COEFFICIENT), MAX_FRICTION_COEFFICIENT)
+    estimate = min(max(estimate, MIN_FRICTION_COEFFICIENT), _MAX_FRICTION_COEFFICIENT)
     return FrictionState(friction_coefficient=estimate, friction_std=std,
                          lower_bound=lower_bound, source=source, identified=identified,
                          identified_peak=peak, lower_bound_input=lower_bound_input,

@@ -26,6 +26,9 @@ from tract_estimator.core.errors import OperatingPointError
 from tract_estimator.core.model import AxleModel, VehicleModel
 from tract_estimator.core.params import MAX_FRICTION_COEFFICIENT
 
+_MAX_FRICTION_COEFFICIENT: Final = MAX_FRICTION_COEFFICIENT
+"""A constant of the compiled module (core.params is plain Python)."""
+
 
 class LimitReason(StrEnum):
     """Which kind of constraint sets the traction limit."""
@@ -100,7 +103,7 @@ def _bound(numerator: float, denominator: float) -> float:
 
 def check_friction_coefficient(friction_coefficient: float) -> None:
     """Raise OperatingPointError unless mu is in (0, MAX_FRICTION_COEFFICIENT]."""
-    if not 0.0 < friction_coefficient <= MAX_FRICTION_COEFFICIENT:  # also refuses NaN
+    if not 0.0 < friction_coefficient <= _MAX_FRICTION_COEFFICIENT:  # also refuses NaN
         raise OperatingPointError(f'friction_coefficient = {friction_coefficient!r}: must be '
                                   f'in (0, {MAX_FRICTION_COEFFICIENT:g}]')
 

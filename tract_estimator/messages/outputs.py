@@ -24,7 +24,7 @@ from tract_estimator.compiled import register_pickling
 from tract_estimator.core.friction import FrictionSource
 from tract_estimator.messages.cdr import ENCAPSULATION_LE, LayoutCodec, Value
 from tract_estimator.messages.layouts import LAYOUTS, MessageLayout
-from tract_estimator.messages.stamps import NS_PER_S, stamp_fields
+from tract_estimator.messages.stamps import MAX_STAMP_NS, NS_PER_S, stamp_fields
 from tract_estimator.messages.topics import (
     FRICTION_ESTIMATE_TYPE,
     TORQUE_CAP_TYPE,
@@ -273,6 +273,10 @@ _Pack = Callable[..., bytes]
 _FramePlan = tuple[tuple[_Pack, bytes, int, tuple[_Part, ...]], ...]
 """Per topic: the whole-message ``struct`` packer for one frame id, the frame id's bytes,
 their size with the NUL, and the topic's getters."""
+_MAX_STAMP_NS: Final = MAX_STAMP_NS
+_NS_PER_S: Final = NS_PER_S
+# (Constants of the compiled module: messages.stamps is plain Python, whose names the compiled
+# code would look up per record.)
 _FRAME_CACHE_SIZE: Final = 64
 """Frame ids an :class:`OutputEncoder` keeps plans for (as the codecs' struct caches)."""
 
@@ -326,8 +330,9 @@ class OutputEncoder:
             StampRangeError: With ``check_stamps``, the record's stamp is not a ROS Time.
         """
         stamp = record.stamp_ns
-        sec, nanosec = (stamp_fields(stamp) if self._check_stamps
-                        else divmod(stamp, NS_PER_S))
+        if self._check_stamps and not 0 <= stamp <= _MAX_STAMP_NS:
+            stamp_fields(stamp)  # raises StampRangeError, saying why
+        sec, nanosec = stamp // _NS_PER_S, stamp % _NS_PER_S  # divmod's, in compiled code
         encoded = []
         for pack, frame, size, parts in self._plan(frame_id):
             if len(parts) == 1:

@@ -65,6 +65,8 @@ class InputMessage:
 
 
 _NATIVE = InputAdapters()
+_MAX_STAMP_NS: Final = MAX_STAMP_NS
+"""A constant of the compiled module (messages.stamps is plain Python)."""
 
 
 def to_input(name: InputName, message: Any, log_time_ns: int, *, topic: str,
@@ -141,7 +143,7 @@ def input_from_codec(name: InputName, layout_codec: LayoutCodec, data: bytes,
         return None
     stamp_ns, frame_id, values = decoded
     stamp = stamp_ns or log_time_ns
-    if stamp > MAX_STAMP_NS:  # a log time past 2038 for a zero stamp: to_input says so
+    if stamp > _MAX_STAMP_NS:  # a log time past 2038 for a zero stamp: to_input says so
         return None
     return InputMessage(name=name, log_time_ns=log_time_ns, frame_id=frame_id,
                         sample=sample_from_values(name, stamp, values))
