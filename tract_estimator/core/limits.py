@@ -108,6 +108,28 @@ def check_friction_coefficient(friction_coefficient: float) -> None:
                                   f'in (0, {MAX_FRICTION_COEFFICIENT:g}]')
 
 
+def _axle_bound(axle: AxleModel, static: float, slope: float, mu: float, best: float,
+                binding: AxleModel | None, reason: LimitReason,
+                ) -> tuple[float, AxleModel | None, LimitReason]:
+    """The lowest of ``best`` and ``axle``'s bounds, with the axle and reason that set it."""
+    shift = abs(axle.lateral_shift_per_n)
+    lift = _bound(0.5 * static, shift - 0.5 * slope)
+    if lift < best:
+        best, binding, reason = lift, axle, LimitReason.WHEEL_LIFT
+    share = axle.drive_share
+    if share <= 0.0:
+        return best, binding, reason
+    total = _bound(mu * static, share - mu * slope)
+    if total < best:
+        best, binding, reason = total, axle, LimitReason.AXLE_FRICTION
+    if axle.bias_ratio != math.inf:
+        grip = mu * (1.0 + axle.bias_ratio)
+        biased = _bound(grip * 0.5 * static, share - grip * (0.5 * slope - shift))
+        if biased < best:
+            best, binding, reason = biased, axle, LimitReason.WHEEL_FRICTION
+    return best, binding, reason
+
+
 def traction_limit(model: VehicleModel, *, friction_coefficient: float | None = None,
                    direction: int = 1, speed_mps: float = 0.0,
                    travel: int | None = None) -> TractionLimit:
@@ -133,29 +155,14 @@ def traction_limit(model: VehicleModel, *, friction_coefficient: float | None = 
                              limited_by='none', reason=LimitReason.AXLE_FRICTION)
     static_front, slope_front, static_rear = _axle_loads_affine(
         model, direction, direction if travel is None else travel, speed_mps)
-    best = math.inf
-    # The binding constraint as (axle, reason); its name is formatted once, at the end.
-    binding: tuple[AxleModel, LimitReason] | None = None
-    for axle, static, slope in ((model.front, static_front, slope_front),
-                                (model.rear, static_rear, -slope_front)):
-        shift = abs(axle.lateral_shift_per_n)
-        lift = _bound(0.5 * static, shift - 0.5 * slope)
-        if lift < best:
-            best, binding = lift, (axle, LimitReason.WHEEL_LIFT)
-        share = axle.drive_share
-        if share <= 0.0:
-            continue
-        total = _bound(mu * static, share - mu * slope)
-        if total < best:
-            best, binding = total, (axle, LimitReason.AXLE_FRICTION)
-        if axle.bias_ratio != math.inf:
-            grip = mu * (1.0 + axle.bias_ratio)
-            biased = _bound(grip * 0.5 * static, share - grip * (0.5 * slope - shift))
-            if biased < best:
-                best, binding = biased, (axle, LimitReason.WHEEL_FRICTION)
+    # The binding constraint as (axle, reason); its name is formatted once, at the end. One
+    # call per axle, front first (a loop over a tuple of them would box each load).
+    best, axle, reason = _axle_bound(model.front, static_front, slope_front, mu, math.inf,
+                                     None, LimitReason.WHEEL_LIFT)
+    best, axle, reason = _axle_bound(model.rear, static_rear, -slope_front, mu, best, axle,
+                                     reason)
     # The unloading axle's lift bound is always finite, so some constraint binds.
-    assert binding is not None
-    axle, reason = binding
+    assert axle is not None
     limited_by = axle.name if reason is LimitReason.AXLE_FRICTION else _light_wheel(axle,
                                                                                     direction)
     return TractionLimit(force_n=direction * best, direction=direction,

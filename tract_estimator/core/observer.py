@@ -132,7 +132,9 @@ def raw_forces_n(model: VehicleModel, gear: GearModel, engine_torque_nm: float,
                    + weights[3] * accelerations_radps2[3])
     net = wheel_torque_nm(engine_torque_nm, gear) - gear.driveline_inertia_kgm2 * input_accel
     forces = [-inertia * accel / radius for accel in accelerations_radps2]
-    for axle, (left, right) in ((model.front, (0, 1)), (model.rear, (2, 3))):
+    for left in range(0, 4, 2):  # the front axle (0, 1), then the rear (2, 3)
+        right = left + 1
+        axle = model.front if left == 0 else model.rear
         if axle.drive_share <= 0.0:
             continue
         torque = axle.drive_share * net

@@ -14,6 +14,9 @@ if TYPE_CHECKING:
 
 DEFAULT_SLIP_SPEED_FLOOR_MPS: Final = 0.5
 """Below this speed the slip denominator is held constant, so slip stays finite at launch."""
+_RWD: Final = Layout.RWD
+_FWD: Final = Layout.FWD
+"""Layouts as constants of the compiled module (core.params is plain Python)."""
 
 
 def vehicle_speed_mps(layout: Layout, wheel_speeds_radps: tuple[float, float, float, float],
@@ -25,9 +28,9 @@ def vehicle_speed_mps(layout: Layout, wheel_speeds_radps: tuple[float, float, fl
     drive, of greatest magnitude while the engine brakes (``engine_braking``).
     """
     front_left, front_right, rear_left, rear_right = wheel_speeds_radps
-    if layout is Layout.RWD:
+    if layout is _RWD:
         return 0.5 * (front_left + front_right) * tire_radius_m
-    if layout is Layout.FWD:
+    if layout is _FWD:
         return 0.5 * (rear_left + rear_right) * tire_radius_m
     pick = max if engine_braking else min
     return pick(wheel_speeds_radps, key=abs) * tire_radius_m

@@ -442,7 +442,8 @@ class Estimator:
                     slip=sense * state.slip_ratio[index],
                     force_ratio=sense * observer.raw_forces_n[index] / loads[index]))
         used = 0.0
-        for left, right in ((0, 1), (2, 3)):
+        for left in range(0, 4, 2):  # the front axle (0, 1), then the rear (2, 3)
+            right = left + 1
             axle_load = loads[left] + loads[right]
             if driven[left] and axle_load > 0.0:
                 used = max(used, abs(observer.forces_n[left] + observer.forces_n[right])
