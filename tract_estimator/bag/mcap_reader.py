@@ -199,8 +199,9 @@ def chunk_contents(data: bytes, what: str, *, definitions: bool) -> ChunkContent
         if data[position] == _MESSAGE and start + _MESSAGE_FIXED_SIZE <= end:
             # A Message record's head and fields in one call; the checks and their order as
             # below (the fields read are dropped if the record is too short to hold them).
-            _, length, channel_id, sequence, log_time, publish_time = unpack_message(
-                data, position)
+            # Typed, so that the compiled loop does its arithmetic on C integers.
+            fields: tuple[int, int, int, int, int, int] = unpack_message(data, position)
+            _, length, channel_id, sequence, log_time, publish_time = fields
             position = start + length
             if position > end:
                 raise McapFormatError(f'{what}: a record of {length} bytes runs past the end '

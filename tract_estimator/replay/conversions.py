@@ -10,7 +10,6 @@ own messages with our own schema take the straight CDR path (:func:`input_from_c
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
@@ -113,14 +112,20 @@ def fixed_layout(channel: BagChannel) -> MessageLayout | None:
 
 
 def sample_from_values(name: InputName, stamp_ns: int,
-                       values: Sequence[Value]) -> TorqueSample | GearSample | WheelSpeedSample:
+                       values: tuple[Value, ...]) -> TorqueSample | GearSample | WheelSpeedSample:
     """The runtime sample of input ``name`` from its message's flat field values."""
     if name is InputName.ENGINE_TORQUE:
-        return TorqueSample(stamp_ns=stamp_ns, torque_nm=float(values[0]))
+        return TorqueSample(stamp_ns=stamp_ns, torque_nm=_as_float(values[0]))
     if name is InputName.GEAR:
         return GearSample(stamp_ns=stamp_ns, gear=int(values[0]))
     return WheelSpeedSample(stamp_ns=stamp_ns, wheel_speeds_radps=(
-        float(values[0]), float(values[1]), float(values[2]), float(values[3])))
+        _as_float(values[0]), _as_float(values[1]), _as_float(values[2]),
+        _as_float(values[3])))
+
+
+def _as_float(value: Value) -> float:
+    """``float(value)``; a float as it is (the compiled module calls float() generically)."""
+    return value if isinstance(value, float) else float(value)
 
 
 def input_from_cdr(name: InputName, layout: MessageLayout, data: bytes,
