@@ -235,6 +235,11 @@ class _Latest:
     wheel_speeds: WheelSpeedSample | None = None
 
 
+def _implausible(speed: float, limit: float) -> bool:
+    """Whether a wheel speed [rad/s] is not finite or beyond +-``limit``."""
+    return not (is_finite(speed) and abs(speed) <= limit)
+
+
 @dataclass(slots=True)
 class Estimator:
     """The stateful estimator: feed it samples, get one output per wheel-speed sample.
@@ -346,9 +351,11 @@ class Estimator:
             self._drop_ahead_of(sample.stamp_ns, why)
         stats = self.stats[InputName.WHEEL_SPEEDS]
         limit = self.settings.max_abs_wheel_speed_radps
-        bad = [speed for speed in sample.wheel_speeds_radps
-               if not (is_finite(speed) and abs(speed) <= limit)]
-        if bad:
+        # The four speeds by name: iterating the compiled sample's tuple would box it first.
+        front_left, front_right, rear_left, rear_right = sample.wheel_speeds_radps
+        if (_implausible(front_left, limit) or _implausible(front_right, limit)
+                or _implausible(rear_left, limit) or _implausible(rear_right, limit)):
+            bad = [speed for speed in sample.wheel_speeds_radps if _implausible(speed, limit)]
             stats.reject(f'wheel speed {bad[0]!r}: must be finite, within +-{limit:g} rad/s')
         else:
             stats.accept(sample.stamp_ns)
