@@ -40,7 +40,7 @@ from typing import Final
 
 from tract_estimator.compiled import register_pickling
 from tract_estimator.core.driveline import GearModel, wheel_torque_nm
-from tract_estimator.core.model import VehicleModel
+from tract_estimator.core.model import AxleModel, VehicleModel
 
 WheelQuad = tuple[float, float, float, float]
 
@@ -131,24 +131,37 @@ def raw_forces_n(model: VehicleModel, gear: GearModel, engine_torque_nm: float,
                    + weights[2] * accelerations_radps2[2]
                    + weights[3] * accelerations_radps2[3])
     net = wheel_torque_nm(engine_torque_nm, gear) - gear.driveline_inertia_kgm2 * input_accel
-    forces = [-inertia * accel / radius for accel in accelerations_radps2]
-    for left in range(0, 4, 2):  # the front axle (0, 1), then the rear (2, 3)
-        right = left + 1
-        axle = model.front if left == 0 else model.rear
-        if axle.drive_share <= 0.0:
-            continue
-        torque = axle.drive_share * net
-        shared = _axle_torques(torque, axle.bias_ratio, wheel_speeds_radps[left],
-                               wheel_speeds_radps[right])
-        if shared is not None:
-            forces[left] += shared[0] / radius
-            forces[right] += shared[1] / radius
-            continue
-        total = torque / radius + forces[left] + forces[right]
-        load_sum = loads_n[left] + loads_n[right]
-        share = 0.5 if load_sum <= 0.0 else min(max(loads_n[left] / load_sum, 0.0), 1.0)
-        forces[left], forces[right] = share * total, (1.0 - share) * total
-    return (forces[0], forces[1], forces[2], forces[3])
+    accel_fl, accel_fr, accel_rl, accel_rr = accelerations_radps2
+    speed_fl, speed_fr, speed_rl, speed_rr = wheel_speeds_radps
+    load_fl, load_fr, load_rl, load_rr = loads_n
+    # The front axle, then the rear, by name (indexing the compiled tuples would box them).
+    front_left, front_right = _axle_forces(
+        model.front, net, radius, -inertia * accel_fl / radius, -inertia * accel_fr / radius,
+        speed_fl, speed_fr, load_fl, load_fr)
+    rear_left, rear_right = _axle_forces(
+        model.rear, net, radius, -inertia * accel_rl / radius, -inertia * accel_rr / radius,
+        speed_rl, speed_rr, load_rl, load_rr)
+    return (front_left, front_right, rear_left, rear_right)
+
+
+def _axle_forces(axle: AxleModel, net_torque_nm: float, radius: float, left_n: float,
+                 right_n: float, omega_left: float, omega_right: float, load_left_n: float,
+                 load_right_n: float) -> tuple[float, float]:
+    """One axle's ground forces (left, right) [N] from the wheels' own inertia forces.
+
+    An undriven axle keeps them; a driven one adds its share of ``net_torque_nm`` as its
+    differential splits it, or, when that split is unknown, shares the total by load.
+    """
+    if axle.drive_share <= 0.0:
+        return left_n, right_n
+    torque = axle.drive_share * net_torque_nm
+    shared = _axle_torques(torque, axle.bias_ratio, omega_left, omega_right)
+    if shared is not None:
+        return left_n + shared[0] / radius, right_n + shared[1] / radius
+    total = torque / radius + left_n + right_n
+    load_sum = load_left_n + load_right_n
+    share = 0.5 if load_sum <= 0.0 else min(max(load_left_n / load_sum, 0.0), 1.0)
+    return share * total, (1.0 - share) * total
 
 
 def observe(model: VehicleModel, state: ObserverState | None, *, stamp_ns: int,

@@ -47,7 +47,7 @@ from tract_estimator.core.params import TractionParams
 from tract_estimator.core.pitch import PitchState, pitch_step
 from tract_estimator.core.ranges import ESTIMATOR_RANGES, check
 from tract_estimator.core.slip import DEFAULT_SLIP_SPEED_FLOOR_MPS
-from tract_estimator.runtime.finite import is_finite, non_finite_values
+from tract_estimator.runtime.finite import all_published_finite, is_finite, non_finite_values
 from tract_estimator.runtime.outputs import OutputRecord, Status, WheelQuad
 from tract_estimator.runtime.timing import StampClock, tolerance_ns
 
@@ -233,6 +233,14 @@ class _Latest:
     torque: TorqueSample | None = None
     gear: GearSample | None = None
     wheel_speeds: WheelSpeedSample | None = None
+
+
+def _evidence(driven: bool, sense: int, load_n: float, slip: float,
+              raw_force_n: float) -> WheelEvidence | None:
+    """What one wheel shows in the drive direction ``sense``; None when it cannot show it."""
+    if not driven or sense == 0 or load_n <= 0.0:
+        return None
+    return WheelEvidence(slip=sense * slip, force_ratio=sense * raw_force_n / load_n)
 
 
 def _implausible(speed: float, limit: float) -> bool:
@@ -440,24 +448,26 @@ class Estimator:
                             speed_mps=magnitude).as_tuple()
         # The drive direction: the gear's while the engine drives, the other while it brakes.
         sense = state.gear.direction if torque >= 0.0 else -state.gear.direction
-        evidence: list[WheelEvidence | None] = []
-        for index in range(4):
-            if not driven[index] or sense == 0 or loads[index] <= 0.0:
-                evidence.append(None)
-            else:
-                evidence.append(WheelEvidence(
-                    slip=sense * state.slip_ratio[index],
-                    force_ratio=sense * observer.raw_forces_n[index] / loads[index]))
+        # Wheel by wheel, by name: an index into the compiled tuples would box them each time.
+        driven_fl, driven_fr, driven_rl, driven_rr = driven
+        load_fl, load_fr, load_rl, load_rr = loads
+        slip_fl, slip_fr, slip_rl, slip_rr = state.slip_ratio
+        raw_fl, raw_fr, raw_rl, raw_rr = observer.raw_forces_n
+        evidence = (_evidence(driven_fl, sense, load_fl, slip_fl, raw_fl),
+                    _evidence(driven_fr, sense, load_fr, slip_fr, raw_fr),
+                    _evidence(driven_rl, sense, load_rl, slip_rl, raw_rl),
+                    _evidence(driven_rr, sense, load_rr, slip_rr, raw_rr))
+        force_fl, force_fr, force_rl, force_rr = observer.forces_n
         used = 0.0
-        for left in range(0, 4, 2):  # the front axle (0, 1), then the rear (2, 3)
-            right = left + 1
-            axle_load = loads[left] + loads[right]
-            if driven[left] and axle_load > 0.0:
-                used = max(used, abs(observer.forces_n[left] + observer.forces_n[right])
-                           / axle_load)
+        axle_load = load_fl + load_fr
+        if driven_fl and axle_load > 0.0:
+            used = max(used, abs(force_fl + force_fr) / axle_load)
+        axle_load = load_rl + load_rr
+        if driven_rl and axle_load > 0.0:
+            used = max(used, abs(force_rl + force_rr) / axle_load)
         self._friction = update_friction(
             self._friction, friction_settings, prior=model.friction_coefficient,
-            dt=observer.dt_s, evidence=tuple(evidence),
+            dt=observer.dt_s, evidence=evidence,
             utilization=used / self._friction.friction_coefficient,
             distance_m=magnitude * observer.dt_s)
         return force, used
@@ -536,8 +546,10 @@ class Estimator:
         friction_std = friction.friction_std if online else 0.0
         utilization = observed[1] / mu if observed is not None else 0.0
         # A value the physics could not bound is no estimate: never OK, never its cap.
-        if not_finite := non_finite_values(estimate, gear, loads=loads, friction=(
-                mu, friction_std, friction.lower_bound, utilization)):
+        published = (mu, friction_std, friction.lower_bound, utilization)
+        not_finite = '' if all_published_finite(estimate, gear, loads, published) else (
+            non_finite_values(estimate, gear, loads=loads, friction=published))
+        if not_finite:
             invalid.append(f'outputs: {not_finite} not finite')
         if stale:
             status, reasons = Status.STALE, (*stale, *invalid)

@@ -25,6 +25,28 @@ def _all_finite(values: Sequence[float]) -> bool:
     return all(is_finite(value) for value in values)  # mypyc compiles all() of a generator
 
 
+def all_published_finite(estimate: Estimate, gear: int,
+                         loads: tuple[float, float, float, float],
+                         friction: tuple[float, float, float, float]) -> bool:
+    """Whether :func:`non_finite_values` of these is '' (the common case, in compiled code).
+
+    The values one by one, by name: the compiled tuples are not boxed for it.
+    """
+    cap = estimate.torque_cap_nm
+    if not (is_finite(cap) or (gear == NEUTRAL and cap == math.inf)):
+        return False
+    load_fl, load_fr, load_rl, load_rr = loads
+    slip_fl, slip_fr, slip_rl, slip_rr = estimate.slip_ratio
+    mu, std, lower_bound, utilization = friction
+    return (is_finite(load_fl) and is_finite(load_fr) and is_finite(load_rl)
+            and is_finite(load_rr) and is_finite(estimate.drive_force_n)
+            and is_finite(estimate.limit.force_n) and is_finite(estimate.margin)
+            and is_finite(estimate.speed_mps) and is_finite(estimate.accel_mps2)
+            and is_finite(slip_fl) and is_finite(slip_fr) and is_finite(slip_rl)
+            and is_finite(slip_rr) and is_finite(mu) and is_finite(std)
+            and is_finite(lower_bound) and is_finite(utilization))
+
+
 def non_finite_values(estimate: Estimate, gear: int, *,
                       loads: Sequence[float] | None = None,
                       friction: Sequence[float] = ()) -> str:
