@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from array import array
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Final
 
@@ -141,7 +142,9 @@ class SummaryAccumulator:
         self.settings = settings or SummarySettings()
         self._slip_threshold = self.settings.slip_threshold
         self._compare_truth = compare_truth
-        self._driven = driven_wheels
+        self._driven: Sequence[bool] = driven_wheels
+        """Made a Python tuple once here (the compiled 4-tuple passed as a sequence would be made
+        one per call)."""
         self._prior = prior_friction_coefficient
         self._drop_below = (1.0 - self.settings.friction_drop_fraction) * (
             prior_friction_coefficient)
