@@ -45,6 +45,8 @@ class Throughput:
         messages: Messages in the bag.
         duration_s: Span of the bag's log times [s].
         replay_s: Best wall time of ``replay_offline`` [s].
+        summary_s: Best wall time of ``replay_offline`` without an output bag (``out_path``
+            None: what ``tract fleet`` runs per bag without ``--out-dir``) [s].
         decode_s: Best wall time of iterating and decoding with ``mcap_ros2`` [s].
         pure_replay_s: Best wall time of the replay on the Python source, in a child process
             (``TRACT_ESTIMATOR_PURE_PYTHON=1``; NaN when not measured) [s].
@@ -55,6 +57,7 @@ class Throughput:
     messages: int
     duration_s: float
     replay_s: float
+    summary_s: float
     decode_s: float
     pure_replay_s: float
     build: str
@@ -74,12 +77,17 @@ def measure(label: str, bag: Path, params_path: Path, out: Path, *,
             repeat: int = 3) -> Throughput:
     """Best-of-``repeat`` replay and decode-only times of ``bag``, and the pure-Python replay's."""
     params = load_params(params_path)
-    replay_s = decode_s = float('inf')
+    replay_s = summary_s = decode_s = float('inf')
     messages, duration_s = 0, 0.0
     for _ in range(repeat):
         start = time.perf_counter()
         summary = replay_offline(bag, params, out)
         replay_s = min(replay_s, time.perf_counter() - start)
+        start = time.perf_counter()
+        bare = replay_offline(bag, params, None)
+        summary_s = min(summary_s, time.perf_counter() - start)
+        if bare.as_dict() != summary.as_dict() | {'output': ''}:
+            raise RuntimeError(f'{bag}: the replay without an output bag summed up otherwise')
         start = time.perf_counter()
         messages = decode_only(bag)
         decode_s = min(decode_s, time.perf_counter() - start)
@@ -90,8 +98,8 @@ def measure(label: str, bag: Path, params_path: Path, out: Path, *,
     out.unlink(missing_ok=True)
     pure = replay_in_child(bag, params_path, out, pure_python=True, repeat=repeat)
     return Throughput(label=label, messages=messages, duration_s=duration_s,
-                      replay_s=replay_s, decode_s=decode_s, pure_replay_s=pure.wall_s,
-                      build=build_status())
+                      replay_s=replay_s, summary_s=summary_s, decode_s=decode_s,
+                      pure_replay_s=pure.wall_s, build=build_status())
 
 
 def throughput_rows(result: Throughput) -> list[Row]:
@@ -106,6 +114,11 @@ def throughput_rows(result: Throughput) -> list[Row]:
         checked(f'replay: {result.label}, real-time factor', f'{real_time:,.0f}x',
                 f'{result.duration_s:.1f} s of bag in {result.replay_s:.3f} s', real_time,
                 target=f'>= {REAL_TIME_TARGET:g}x',
+                test=lambda ratio: ratio >= REAL_TIME_TARGET),
+        checked(f'replay: {result.label}, no output bag (fleet), real-time factor',
+                f'{result.duration_s / result.summary_s:,.0f}x',
+                f'{result.duration_s:.1f} s of bag in {result.summary_s:.3f} s',
+                result.duration_s / result.summary_s, target=f'>= {REAL_TIME_TARGET:g}x',
                 test=lambda ratio: ratio >= REAL_TIME_TARGET),
         Row(f'replay: {result.label}, Python source [s]', f'{result.pure_replay_s:.3f}',
             f'{result.replay_s:.3f} ({result.build})', result.pure_replay_s / result.replay_s),

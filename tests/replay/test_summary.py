@@ -210,6 +210,12 @@ def test_running_summary_equals_the_reference(repo_root: Path, tmp_path: Path,
     assert logged.as_dict() == reference_summary(log, logged, params)
     assert logged.truth_compared > 0
     assert (tmp_path / 'a.mcap').read_bytes() == (tmp_path / 'b.mcap').read_bytes()
+    # Without an output bag (tract fleet without --out-dir): the same summary, the same log.
+    bare_log = ReplayLog()
+    bare = replay_offline(bag, params, None, log=bare_log)
+    assert bare.output == ''
+    assert bare.as_dict() == logged.as_dict() | {'output': ''}
+    assert repr(bare_log.tables) == repr(log.tables)  # repr: NaN cells compare equal
 
 
 def _odd_bag(path: Path) -> Path:
@@ -241,6 +247,7 @@ def test_running_summary_equals_the_reference_on_odd_inputs(repo_root: Path,
     bag = _odd_bag(tmp_path / 'odd.mcap')
     log = ReplayLog()
     logged = replay_offline(bag, params, tmp_path / 'a.mcap', log=log)
+    assert replay_offline(bag, params, None).as_dict() == logged.as_dict() | {'output': ''}
     assert logged.status_counts['stale'] and logged.status_counts['invalid']
     assert logged.time_over_limit_s > 0.0 and logged.cap_active_s > 0.0
     assert min(logged.event_counts().values()) > 0 and logged.friction_identifications

@@ -14,7 +14,6 @@ when complete, and a bag that fails leaves none.
 from __future__ import annotations
 
 import dataclasses
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -75,9 +74,9 @@ def one_line(text: str) -> str:
     return '; '.join(line.strip() for line in str(text).splitlines() if line.strip())
 
 
-def run_replay(bag: Path, params: TractionParams, out: Path,
+def run_replay(bag: Path, params: TractionParams, out: Path | None,
                settings: ReplaySettings) -> ReplaySummary:
-    """Replay ``bag`` into ``out``: the one call of the replay in fleet runs."""
+    """Replay ``bag`` into ``out`` (None: no bag): the one call of the replay in fleet runs."""
     return replay_offline(bag, params, out, settings=settings)
 
 
@@ -87,11 +86,9 @@ def _kept_replay(bag: Path, task: BagTask) -> ReplaySummary:
     return run_replay(bag, task.params, Path(task.out_path), task.settings)
 
 
-def _scratch_replay(bag: Path, task: BagTask) -> ReplaySummary:
-    """Replay into a temporary folder of the worker, removed after: only the summary counts."""
-    with tempfile.TemporaryDirectory(prefix='tract-fleet-') as folder:
-        summary = run_replay(bag, task.params, Path(folder) / 'replay.mcap', task.settings)
-    return dataclasses.replace(summary, output='')
+def _summary_replay(bag: Path, task: BagTask) -> ReplaySummary:
+    """Replay without an output bag: only the summary counts (the same as with one)."""
+    return run_replay(bag, task.params, None, task.settings)
 
 
 def replay_bag(task: BagTask) -> BagOutcome:
@@ -103,7 +100,7 @@ def replay_bag(task: BagTask) -> BagOutcome:
     try:
         with local_copy(task.read_path) as bag:
             summary = (_kept_replay(bag, task) if task.out_path is not None
-                       else _scratch_replay(bag, task))
+                       else _summary_replay(bag, task))
     except (BagError, FleetError) as err:
         return BagOutcome(job=job, summary=None, error=one_line(str(err)),
                           replay_s=time.perf_counter() - started)

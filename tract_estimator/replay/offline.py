@@ -45,7 +45,7 @@ from tract_estimator.replay.conversions import (
 )
 from tract_estimator.replay.summary import ReplaySummary, SummaryAccumulator, SummarySettings
 from tract_estimator.replay.tables import ReplayLog
-from tract_estimator.replay.topic_matching import TopicRemap, find_topics
+from tract_estimator.replay.topic_matching import BagTopics, TopicRemap, find_topics
 from tract_estimator.runtime import (
     Estimator,
     EstimatorOutput,
@@ -155,7 +155,7 @@ class BagCopier:
 
 
 def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
-                   out_path: str | os.PathLike[str], *,
+                   out_path: str | os.PathLike[str] | None, *,
                    settings: ReplaySettings | None = None,
                    log: ReplayLog | None = None,
                    progress: Callable[[float], None] | None = None,
@@ -167,7 +167,9 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
         bag_path: An MCAP file or rosbag2 directory with the three inputs.
         params: Vehicle parameters the estimator believes (the node's parameter file).
         out_path: The MCAP file to write; its parent directories are created. It must not be
-            a file of the input bag, nor lie in an input bag directory.
+            a file of the input bag, nor lie in an input bag directory. None to write no bag:
+            the same replay and summary (``output`` ''), without encoding and writing the
+            messages (what ``tract fleet`` does without ``--out-dir``).
         settings: Estimator settings and namespace choice.
         log: Filled with every input, output and truth sample (for CSV and plots) if given.
         progress: Called with the fraction of messages done, now and then.
@@ -187,84 +189,118 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
         OutputError: ``out_path`` is (or lies in) the input, or cannot be written.
     """
     settings = settings or ReplaySettings()
-    bag, out = Path(bag_path), Path(out_path)
-    check_output(out, inputs=(bag,))
+    bag = Path(bag_path)
+    out = None if out_path is None else Path(out_path)
+    if out is not None:
+        check_output(out, inputs=(bag,))
     with BagReader(bag) as reader:
         topics = find_topics(reader.channels, source=str(bag), namespace=settings.namespace,
                              inputs=settings.inputs, remaps=settings.remaps)
         summary = SummaryAccumulator.for_params(
             params, compare_truth='truth/wheel_loads' in topics.truth, settings=settings.summary)
-        inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
-        truth = TruthReader(reader, topics.truth, source=bag)
-        outputs = {output.topic: topic_name(topics.namespace, output.topic) for output in OUTPUTS}
-        layouts = {channel.key: fixed_layout(channel) for channel in reader.channels}
-        estimator = Estimator(params, settings.estimator)
-        adapters = settings.inputs.adapters
-        with BagWriter(out, inputs=(bag,), output_set=output_set) as writer:
-            copier = BagCopier(reader, writer, set(outputs.values()))
-            output_ids = {relative: writer.add_topic(topic, OUTPUTS_TYPES[relative],
-                                                     qos=OfferedQos.RELIABLE)
-                          for relative, topic in outputs.items()}
-            encoder = OutputEncoder(OUTPUTS)
-            encoded_ids = tuple(output_ids[output.topic] for output in OUTPUTS)
-            total = reader.message_count or 0
-            index = 0
-            # Per channel object (the reader hands out one per channel and keeps it while it
-            # is open, so its identity is a far cheaper key than its fields): the writer's id
-            # of its copy (-1: a replaced topic), the input it carries (None if none), the codec
-            # of its fixed layout (None if not ours), whether it is a truth topic.
-            routes: dict[int, tuple[int, InputName | None, LayoutCodec | None, bool]] = {}
-            for batch in reader.message_batches():
-                for message in batch:
-                    if should_stop is not None and should_stop():
-                        copier.interrupted = True
-                        break
-                    if progress is not None and total and index % PROGRESS_EVERY == 0:
-                        progress(index / total)
-                    index += 1
-                    channel = message.channel
-                    route = routes.get(id(channel))
-                    if route is None:
-                        layout = layouts.get(channel.key)
-                        route = routes[id(channel)] = (
-                            copier.target(channel), inputs.get(channel.topic),
-                            None if layout is None else codec(layout),
-                            channel.topic in truth.relative)
-                    target, name, layout_codec, is_truth = route
-                    if target < 0:
-                        continue
-                    log_time = message.log_time_ns
-                    writer.write(target, log_time, message.data,
-                                 publish_time_ns=message.publish_time_ns)
-                    copier.copied += 1
-                    if name is not None:
-                        decoded = None if layout_codec is None else input_from_codec(
-                            name, layout_codec, message.data, log_time)
-                        if decoded is None:
-                            decoded = to_input(name, reader.decode(message), log_time,
-                                               topic=channel.topic, adapters=adapters)
-                        summary.add_input(decoded)
-                        if log is not None:
-                            log.add_input(decoded)
-                        output = feed(estimator, decoded)
-                        if output is None:
-                            continue
-                        record = output.record
-                        encoded = encoder.encode(record, decoded.frame_id)
-                        for number in range(len(encoded_ids)):
-                            writer.write(encoded_ids[number], log_time, encoded[number])
-                        summary.add_output(record)
-                        if log is not None:
-                            log.add_output(log_time, record)
-                    elif is_truth:
-                        truth.take(message, layout_codec, summary, log)
-                if copier.interrupted:
-                    break
-            summary.copied_messages = copier.copied
-        if progress is not None and not copier.interrupted:
+        if out is None:
+            interrupted = _replay_messages(reader, None, bag, topics, params, settings,
+                                           summary, log, progress, should_stop)
+        else:
+            with BagWriter(out, inputs=(bag,), output_set=output_set) as writer:
+                interrupted = _replay_messages(reader, writer, bag, topics, params,
+                                               settings, summary, log, progress, should_stop)
+        if progress is not None and not interrupted:
             progress(1.0)
-    return summary.summary(bag=str(bag), output=str(out), namespace=topics.namespace,
-                           interrupted=copier.interrupted)
+    return summary.summary(bag=str(bag), output='' if out is None else str(out),
+                           namespace=topics.namespace, interrupted=interrupted)
+
+
+def _replay_messages(reader: BagReader, writer: BagWriter | None, bag: Path,
+                     topics: BagTopics, params: TractionParams, settings: ReplaySettings,
+                     summary: SummaryAccumulator, log: ReplayLog | None,
+                     progress: Callable[[float], None] | None,
+                     should_stop: Callable[[], bool] | None) -> bool:
+    """The replay loop of :func:`replay_offline`; whether ``should_stop`` ended it early.
+
+    With a ``writer``, every message not on an output topic is copied into it and the outputs
+    are encoded and written; without one, the same messages are counted as copied and nothing
+    is encoded: the summary is the same.
+    """
+    inputs = {topic: InputName(relative) for relative, topic in topics.inputs.items()}
+    truth = TruthReader(reader, topics.truth, source=bag)
+    outputs = {output.topic: topic_name(topics.namespace, output.topic) for output in OUTPUTS}
+    replaced = set(outputs.values())
+    layouts = {channel.key: fixed_layout(channel) for channel in reader.channels}
+    estimator = Estimator(params, settings.estimator)
+    adapters = settings.inputs.adapters
+    copier: BagCopier | None = None
+    encoded_ids: tuple[int, ...] = ()
+    if writer is not None:
+        copier = BagCopier(reader, writer, replaced)
+        output_ids = {relative: writer.add_topic(topic, OUTPUTS_TYPES[relative],
+                                                 qos=OfferedQos.RELIABLE)
+                      for relative, topic in outputs.items()}
+        encoded_ids = tuple(output_ids[output.topic] for output in OUTPUTS)
+    encoder = OutputEncoder(OUTPUTS)
+    total = reader.message_count or 0
+    index = 0
+    copied = 0
+    interrupted = False
+    # Per channel object (the reader hands out one per channel and keeps it while it is open,
+    # so its identity is a far cheaper key than its fields): the writer's id of its copy (-1: a
+    # replaced topic; 0 for any other without a writer), the input it carries (None if none),
+    # the codec of its fixed layout (None if not ours), whether it is a truth topic.
+    routes: dict[int, tuple[int, InputName | None, LayoutCodec | None, bool]] = {}
+    for batch in reader.message_batches():
+        for message in batch:
+            if should_stop is not None and should_stop():
+                interrupted = True
+                break
+            if progress is not None and total and index % PROGRESS_EVERY == 0:
+                progress(index / total)
+            index += 1
+            channel = message.channel
+            route = routes.get(id(channel))
+            if route is None:
+                layout = layouts.get(channel.key)
+                if copier is not None:
+                    target = copier.target(channel)
+                else:
+                    target = -1 if channel.topic in replaced else 0
+                route = routes[id(channel)] = (
+                    target, inputs.get(channel.topic),
+                    None if layout is None else codec(layout),
+                    channel.topic in truth.relative)
+            target, name, layout_codec, is_truth = route
+            if target < 0:
+                continue
+            log_time = message.log_time_ns
+            if writer is not None:
+                writer.write(target, log_time, message.data,
+                             publish_time_ns=message.publish_time_ns)
+            copied += 1
+            if name is not None:
+                decoded = None if layout_codec is None else input_from_codec(
+                    name, layout_codec, message.data, log_time)
+                if decoded is None:
+                    decoded = to_input(name, reader.decode(message), log_time,
+                                       topic=channel.topic, adapters=adapters)
+                summary.add_input(decoded)
+                if log is not None:
+                    log.add_input(decoded)
+                output = feed(estimator, decoded)
+                if output is None:
+                    continue
+                record = output.record
+                if writer is not None:
+                    encoded = encoder.encode(record, decoded.frame_id)
+                    for number in range(len(encoded_ids)):
+                        writer.write(encoded_ids[number], log_time, encoded[number])
+                summary.add_output(record)
+                if log is not None:
+                    log.add_output(log_time, record)
+            elif is_truth:
+                truth.take(message, layout_codec, summary, log)
+        if interrupted:
+            break
+    summary.copied_messages = copied
+    return interrupted
 
 
 class TruthReader:
