@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -121,6 +122,28 @@ def machine_line() -> str:
             f'rclpy {rclpy_version}; {rmw}; build: {build_status()}')
 
 
+def child_build_status() -> str:
+    """What a process started now would run (the node and relay children are such processes)."""
+    result = subprocess.run(
+        [sys.executable, '-c', 'from tract_estimator.compiled import build_status; '
+         'print(build_status())'], capture_output=True, text=True, check=False, cwd=ROOT)
+    return result.stdout.strip() or f'unknown (exit {result.returncode})'
+
+
+def build_warning(own: str, at_start: str, at_end: str) -> str:
+    """A line saying the children may have run another build than this process; '' if none.
+
+    The compiled build is used only while it matches every source (``compiled.py``): a source
+    edited after ``make setup`` makes processes started later import the Python source.
+    """
+    if own == at_start == at_end:
+        return ''
+    return (f'WARNING: the build changed: this process runs {own}; a process started at the '
+            f'beginning of the run ran {at_start}, one started at its end {at_end} (a source '
+            'edited since make setup?): the figures of the processes started during the run '
+            'may be of the Python source')
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Parse the options, run, print the table."""
     parser = argparse.ArgumentParser(prog='python -m bench', description=__doc__)
@@ -136,8 +159,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     if unknown:
         parser.error(f'unknown sections: {", ".join(unknown)}')
     start = time.perf_counter()
+    at_start = child_build_status()
     rows = run(sections, quick=options.quick, build_dir=options.build_dir)
+    warning = build_warning(build_status(), at_start, child_build_status())
     print(machine_line())
+    if warning:
+        print(warning)
+        _log(warning)
     print()
     print(format_table(rows))
     _log(f'bench: {time.perf_counter() - start:.0f} s')
