@@ -26,7 +26,7 @@ from tract_estimator_msgs.msg import EngineTorque, GearState, TorqueCap, Tractio
 from tests.can.cars import TIRE_RADIUS_M, Car, DriveMessage, drive_frames, read_drive, toyota
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
-from tract_estimator.ros.can_bridge import CanBridgeNode
+from tract_estimator.ros.can_bridge import BridgeConfigurationError, CanBridgeNode
 from tract_estimator.runtime import Estimator, GearSample, TorqueSample, WheelSpeedSample
 
 from .harness import REPO_ROOT, RWD_CONFIG, Ros, stop_at_random_early_times, wait_until
@@ -506,3 +506,29 @@ def test_start_up_faults_end_the_process_in_one_line(tmp_path: Path, ros_domain_
     assert 'Traceback' not in output, output
     if expected_line:
         assert len([line for line in output.splitlines() if expected_line in line]) == 1, output
+
+
+def test_bridge_publishes_where_the_shared_file_points_the_estimator(ros: Ros,
+                                                                    tmp_path: Path) -> None:
+    """inputs.<input>.topic of the shared parameter file: the bridge publishes there."""
+    car = toyota()
+    ros.init()
+    channel = f'bridge-topics-{os.getpid()}'
+    bridge = _bridge(ros, tmp_path, car, channel=channel, extra=[
+        Parameter('inputs.wheel_speeds.topic', value='/vehicle/wheel_speeds_in'),
+        Parameter('inputs.gear.topic', value='transmission/gear')])
+    topics = {topic for topic, _types in bridge.get_publisher_names_and_types_by_node(
+        bridge.get_name(), bridge.get_namespace())}
+    assert {'/vehicle/wheel_speeds_in', '/transmission/gear', '/engine_torque'} <= topics
+    assert '/wheel_speeds' not in topics and '/gear' not in topics
+    bridge.destroy_node()
+
+
+def test_bridge_refuses_an_input_type_it_does_not_publish(ros: Ros, tmp_path: Path) -> None:
+    """inputs.engine_torque.type Float64 in the shared file: one problem naming it, no start."""
+    ros.init()
+    with pytest.raises(BridgeConfigurationError, match=(
+            r"inputs.engine_torque.type = 'std_msgs/msg/Float64': the CAN bridge publishes "
+            r"the estimator's own tract_estimator_msgs/msg/EngineTorque")):
+        _bridge(ros, tmp_path, toyota(), channel=f'bridge-type-{os.getpid()}', extra=[
+            Parameter('inputs.engine_torque.type', value='std_msgs/msg/Float64')])

@@ -26,7 +26,7 @@ import sys
 import threading
 import traceback
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -63,6 +63,7 @@ from tract_estimator.can import (
     load_signal_map,
 )
 from tract_estimator.can.database import one_line
+from tract_estimator.config.inputs import inputs_from_flat
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.ros.can_bridge_diagnostics import BridgeDiagnostics, BridgeSnapshot
 from tract_estimator.ros.executors import (
@@ -72,7 +73,7 @@ from tract_estimator.ros.executors import (
     spin_until_stopped,
 )
 from tract_estimator.ros.node_base import TypedNode
-from tract_estimator.ros.parameters import RclpyChangedError, given_parameters
+from tract_estimator.ros.parameters import RclpyChangedError, given_parameters, plain_value
 from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
 
 if TYPE_CHECKING:
@@ -191,6 +192,36 @@ def _declare(node: Node) -> tuple[dict[str, Any], list[str]]:
     return values, problems
 
 
+def _input_topics(overrides: Mapping[str, Parameter],
+                  problems: list[str]) -> dict[InputName, str]:
+    """Each input's topic from the ``inputs.*`` the bridge was started with (the defaults else).
+
+    The bridge publishes the estimator's own message types, so an ``inputs.<input>.type`` of
+    another type (which an estimator sharing the file would then expect) is a problem.
+    """
+    flat = {name: plain_value(parameter.value) for name, parameter in overrides.items()
+            if name.split('.', 1)[0] == 'inputs'}
+    try:
+        inputs = inputs_from_flat(flat)
+    except ParameterError as err:
+        problems.extend(err.problems)
+        return {name: name.value for name in InputName}
+    for name in InputName:
+        input_type = inputs.type_of(name)
+        if not input_type.native:
+            problems.append(
+                f'inputs.{name.value}.type = {input_type.value!r}: the CAN bridge publishes '
+                f'the estimator\'s own {_OWN_TYPES[name]} (leave inputs.{name.value}.type '
+                'unset, or give the bridge a parameter file of its own)')
+    return {name: inputs.topic(name) for name in InputName}
+
+
+_OWN_TYPES = {InputName.ENGINE_TORQUE: 'tract_estimator_msgs/msg/EngineTorque',
+              InputName.GEAR: 'tract_estimator_msgs/msg/GearState',
+              InputName.WHEEL_SPEEDS: 'tract_estimator_msgs/msg/WheelSpeeds'}
+"""What the bridge publishes on each input's topic."""
+
+
 def _configure(values: dict[str, Any], problems: list[str]) -> BridgeConfiguration:
     """Load the DBC and the map named by the parameters; raise listing every problem."""
     for name in ('can.dbc_file', 'can.map_file'):
@@ -253,6 +284,7 @@ class CanBridgeNode(TypedNode):
         super().__init__(node_name, namespace=namespace, context=context, cli_args=cli_args,
                          parameter_overrides=parameter_overrides)
         values, problems = _declare(self)
+        topics = _input_topics(given_parameters(self), problems)
         try:
             configuration = _configure(values, problems)
             bus = _open_bus(configuration)
@@ -275,9 +307,12 @@ class CanBridgeNode(TypedNode):
             signals=configuration.signal_map.signal_labels,
             signal_timeout_s=configuration.signal_timeout_s,
             period_start_ns=self._now_ns())
-        self._torque_pub = self.create_publisher(EngineTorque, 'engine_torque', PUBLISH_QOS)
-        self._gear_pub = self.create_publisher(GearState, 'gear', PUBLISH_QOS)
-        self._speeds_pub = self.create_publisher(WheelSpeeds, 'wheel_speeds', PUBLISH_QOS)
+        # Where an estimator reading the same parameter file subscribes (inputs.<input>.topic).
+        self._torque_pub = self.create_publisher(
+            EngineTorque, topics[InputName.ENGINE_TORQUE], PUBLISH_QOS)
+        self._gear_pub = self.create_publisher(GearState, topics[InputName.GEAR], PUBLISH_QOS)
+        self._speeds_pub = self.create_publisher(
+            WheelSpeeds, topics[InputName.WHEEL_SPEEDS], PUBLISH_QOS)
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                       DIAGNOSTICS_QOS)
         self._timer = self.create_timer(configuration.diagnostics_period_s, self._report)
@@ -393,9 +428,12 @@ def _usage_epilog() -> str:
         '  out wheel_speeds    tract_estimator_msgs/WheelSpeeds   sensor data',
         '  out /diagnostics    diagnostic_msgs/DiagnosticArray    reliable, keep last 10',
         'Each message is stamped with the node clock when its frame was received.',
+        'inputs.<input>.topic (engine_torque, gear, wheel_speeds) of a parameter file shared',
+        'with the estimator moves each input topic where the estimator subscribes.',
         '',
         'Parameters (with --ros-args --params-file FILE, or -p name:=value):',
         *lines,
+        '  inputs.<input>.topic (string, default the input name): where to publish it',
         '',
         'Example:',
         '  tract_can_bridge --ros-args --params-file config/gillespie_rwd.yaml \\',
