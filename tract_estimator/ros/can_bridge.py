@@ -65,6 +65,7 @@ from tract_estimator.can import (
 from tract_estimator.can.database import one_line
 from tract_estimator.config.inputs import inputs_from_flat
 from tract_estimator.core.errors import ParameterError
+from tract_estimator.messages.topics import INPUT_TOPICS
 from tract_estimator.ros.can_bridge_diagnostics import BridgeDiagnostics, BridgeSnapshot
 from tract_estimator.ros.executors import (
     make_executor,
@@ -211,15 +212,10 @@ def _input_topics(overrides: Mapping[str, Parameter],
         if not input_type.native:
             problems.append(
                 f'inputs.{name.value}.type = {input_type.value!r}: the CAN bridge publishes '
-                f'the estimator\'s own {_OWN_TYPES[name]} (leave inputs.{name.value}.type '
-                'unset, or give the bridge a parameter file of its own)')
+                f'the estimator\'s own {INPUT_TOPICS[name.value]} (leave '
+                f'inputs.{name.value}.type unset, or give the bridge a parameter file of its '
+                'own)')
     return {name: inputs.topic(name) for name in InputName}
-
-
-_OWN_TYPES = {InputName.ENGINE_TORQUE: 'tract_estimator_msgs/msg/EngineTorque',
-              InputName.GEAR: 'tract_estimator_msgs/msg/GearState',
-              InputName.WHEEL_SPEEDS: 'tract_estimator_msgs/msg/WheelSpeeds'}
-"""What the bridge publishes on each input's topic."""
 
 
 def _configure(values: dict[str, Any], problems: list[str]) -> BridgeConfiguration:
