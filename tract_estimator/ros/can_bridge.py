@@ -41,7 +41,6 @@ from rcl_interfaces.msg import (
     ParameterType,
 )
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -50,7 +49,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
-from rclpy.utilities import ok, remove_ros_args
+from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
 from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 
@@ -67,14 +66,9 @@ from tract_estimator.config.inputs import inputs_from_flat
 from tract_estimator.core.errors import ParameterError
 from tract_estimator.messages.topics import INPUT_TOPICS
 from tract_estimator.ros.can_bridge_diagnostics import BridgeDiagnostics, BridgeSnapshot
-from tract_estimator.ros.executors import (
-    make_executor,
-    run_until_stopped,
-    shutdown_context,
-    spin_until_stopped,
-)
+from tract_estimator.ros.executors import run_node, run_until_stopped
 from tract_estimator.ros.node_base import TypedNode
-from tract_estimator.ros.parameters import RclpyChangedError, given_parameters, plain_value
+from tract_estimator.ros.parameters import given_parameters, plain_value
 from tract_estimator.runtime import GearSample, InputName, TorqueSample, WheelSpeedSample
 
 if TYPE_CHECKING:
@@ -466,34 +460,8 @@ def _run(prog: str, arguments: list[str]) -> int:
     except Exception as err:  # noqa: BLE001 -- rcl's errors: bad --ros-args or params file
         print(f'{prog}: {err}', file=sys.stderr)
         return 2
-    try:
-        node = CanBridgeNode()
-    except BridgeConfigurationError as err:
-        rclpy.logging.get_logger(NODE_NAME).error(str(err))
-        shutdown_context()
-        return 1
-    except RclpyChangedError as err:  # this rclpy lacks what the start-up checks read
-        rclpy.logging.get_logger(NODE_NAME).error(str(err))
-        shutdown_context()
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):  # stopped while starting up
-        shutdown_context()
-        return 0
-    except Exception:
-        if ok():
-            raise
-        shutdown_context()  # a stop signal shut the context down under the constructor
-        return 0
-    executor = make_executor()
-    executor.add_node(node)
-    try:
-        spin_until_stopped(executor)
-    finally:
-        node.stop_reading()
-        executor.shutdown()
-        node.destroy_node()
-        shutdown_context()
-    return 0
+    return run_node(CanBridgeNode, logger_name=NODE_NAME, refusals=(BridgeConfigurationError,),
+                    before_destroy=CanBridgeNode.stop_reading)
 
 
 if __name__ == '__main__':

@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from typing import TypeVar
 
+import rclpy.logging
 from rclpy.executors import (
     Executor,
     ExternalShutdownException,
@@ -27,9 +29,11 @@ from rclpy.executors import (
 from rclpy.utilities import ok, try_shutdown
 
 from tract_estimator.ros import stop_signals
+from tract_estimator.ros.node_base import TypedNode
+from tract_estimator.ros.parameters import RclpyChangedError
 
-__all__ = ['EXECUTOR_KINDS', 'make_executor', 'run_until_stopped', 'shutdown_context',
-           'spin_until_stopped']
+__all__ = ['EXECUTOR_KINDS', 'make_executor', 'run_node', 'run_until_stopped',
+           'shutdown_context', 'spin_until_stopped']
 
 EXECUTOR_KINDS = ('single', 'multi')
 """The node's ``--executor`` choices: SingleThreadedExecutor (the default) or Multi."""
@@ -96,3 +100,46 @@ def run_until_stopped(prog: str, run: Callable[[], int]) -> int:
               file=sys.stderr)
         shutdown_context()
         return 0
+
+
+NodeT = TypeVar('NodeT', bound=TypedNode)
+
+
+def run_node(build: Callable[[], NodeT], *, logger_name: str,
+             refusals: tuple[type[Exception], ...], describe: Callable[[Exception], str] = str,
+             executor_kind: str = 'single',
+             before_destroy: Callable[[NodeT], None] | None = None) -> int:
+    """Build a node on the initialised default context, spin it until stopped; the exit code.
+
+    1 when ``build`` raises one of ``refusals`` (logged as ``describe`` gives it) or
+    RclpyChangedError; 0 after an external shutdown or a stop signal, also one that shuts the
+    context down under the constructor. A KeyboardInterrupt while building is left to
+    :func:`run_until_stopped`. ``before_destroy`` runs before the executor and the node are
+    shut down (a reader thread to stop, say).
+    """
+    refused: tuple[type[Exception], ...] = (*refusals, RclpyChangedError)
+    try:
+        node = build()
+    except refused as err:
+        rclpy.logging.get_logger(logger_name).error(describe(err))
+        shutdown_context()
+        return 1
+    except ExternalShutdownException:  # stopped while starting up
+        shutdown_context()
+        return 0
+    except Exception:
+        if ok():
+            raise
+        shutdown_context()  # a stop signal shut the context down under the constructor
+        return 0
+    executor = make_executor(executor_kind)
+    executor.add_node(node)
+    try:
+        spin_until_stopped(executor)
+    finally:
+        if before_destroy is not None:
+            before_destroy(node)
+        executor.shutdown()
+        node.destroy_node()
+        shutdown_context()
+    return 0

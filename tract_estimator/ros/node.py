@@ -45,9 +45,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock
 from rclpy.clock_type import ClockType
-from rclpy.executors import ExternalShutdownException
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from rclpy.utilities import ok, remove_ros_args
+from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
 
 from tract_estimator.config.inputs import InputsConfig
@@ -64,13 +63,7 @@ from tract_estimator.ros.conversions import (
     message_class,
 )
 from tract_estimator.ros.diagnostics import TractionDiagnostics
-from tract_estimator.ros.executors import (
-    EXECUTOR_KINDS,
-    make_executor,
-    run_until_stopped,
-    shutdown_context,
-    spin_until_stopped,
-)
+from tract_estimator.ros.executors import EXECUTOR_KINDS, run_node, run_until_stopped
 from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.ros.parameters import (
     EXAMPLE_VEHICLE_HINT,
@@ -78,7 +71,6 @@ from tract_estimator.ros.parameters import (
     USE_EXAMPLE_VEHICLE,
     ConfigurationError,
     NodeConfiguration,
-    RclpyChangedError,
     configuration_from_flat,
     current_parameters,
     declare_node_parameters,
@@ -524,36 +516,18 @@ def _run(prog: str, arguments: list[str]) -> int:
     except Exception as err:  # noqa: BLE001 -- rcl's errors: bad --ros-args or params file
         print(f'{prog}: {_rcl_message(err)}', file=sys.stderr)
         return 2
-    try:
-        node = TractEstimatorNode(parameter_source=parameter_source(arguments))
-    except ConfigurationError as err:
-        hint = (f'\n  ({EXAMPLE_VEHICLE_HINT})'
-                if any(problem.split(': ', 1)[-1].startswith('missing (')
-                       for problem in err.problems) else '')
-        rclpy.logging.get_logger(NODE_NAME).error(f'{err}{hint}')
-        shutdown_context()
-        return 1
-    except RclpyChangedError as err:  # this rclpy lacks what the start-up checks read
-        rclpy.logging.get_logger(NODE_NAME).error(str(err))
-        shutdown_context()
-        return 1
-    except ExternalShutdownException:  # stopped while starting up
-        shutdown_context()
-        return 0
-    except Exception:
-        if ok():
-            raise
-        shutdown_context()  # a stop signal shut the context down under the constructor
-        return 0
-    executor = make_executor(options.executor)
-    executor.add_node(node)
-    try:
-        spin_until_stopped(executor)
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        shutdown_context()
-    return 0
+    return run_node(lambda: TractEstimatorNode(parameter_source=parameter_source(arguments)),
+                    logger_name=NODE_NAME, refusals=(ConfigurationError,),
+                    describe=_refusal_text, executor_kind=options.executor)
+
+
+def _refusal_text(err: Exception) -> str:
+    """The start-up refusal as logged: with the way to the example car when keys are missing."""
+    problems = err.problems if isinstance(err, ConfigurationError) else []
+    hint = (f'\n  ({EXAMPLE_VEHICLE_HINT})'
+            if any(problem.split(': ', 1)[-1].startswith('missing (') for problem in problems)
+            else '')
+    return f'{err}{hint}'
 
 
 if __name__ == '__main__':
