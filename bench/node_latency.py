@@ -16,11 +16,15 @@ processes' executors and Fast DDS over loopback. CPU is the target's utime + sti
 (``/proc/<pid>/stat``, all its threads) over the window. A drop is a wheel-speed message sent
 whose cap never came back.
 
-A repeat measures the relay then the node (the node first on odd repeats, so that a drift of
-the machine's load does not always favour one), each at 100 Hz then at 1 kHz, each target in a
-ROS domain of its own with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and under a namespace of
-the run (:data:`NAMESPACE`). Ratios are node over relay within one repeat; the table gives
-their median over the repeats and their range.
+A repeat starts the relay and the node, each in its own process and ROS domain (with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, under a namespace of the run, :data:`NAMESPACE`),
+both pinned to the same core and both kept running through the repeat, and measures them in
+turns: each rate's messages are sent in :data:`SLICES` slices per target, relay and node
+alternating (the first of each pair alternating too), so that whatever the shared machine does
+meanwhile (other processes, a neighbour's load, frequency changes) falls on both alike instead
+of on whichever ran during it. Each target's slices are pooled into one window per rate (its
+percentiles, drops and CPU over the slices' time). Ratios are node over relay within one
+repeat; the table gives their median over the repeats and their range.
 """
 
 from __future__ import annotations
@@ -49,10 +53,11 @@ CPU_TARGET = 1.20
 DOMAINS = {'relay': 88, 'node': 89}
 """ROS domain of each target (and of the bench process while it measures it)."""
 FRAME_ID = 'base_link'
-TARGETS = ('relay', 'node')
 NAMESPACE = f'/bench_{os.getpid()}'
 """Namespace of the target's topics: other processes on this machine that happen to use the
 same ROS domain (test suites use 1..101) neither feed the target nor answer the probe."""
+SLICES = 10
+"""Turns per rate and target in a repeat (each sends count / SLICES wheel speeds)."""
 _CLOCK_TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 _STARTUP_TIMEOUT_S = 30.0
 _STAMP = struct.Struct('<iI')
@@ -153,7 +158,7 @@ def _cpu_ticks(pid: int) -> int:
 
 
 def _command(name: str, params_path: Path, cores: frozenset[int] | None) -> list[str]:
-    if name == 'relay':
+    if name == 'relay' and BASELINE_TREE is None:
         command = [sys.executable, '-m', 'bench.relay', '--ros-args']
     else:
         command = [sys.executable, '-m', 'tract_estimator.ros.node', '--executor', 'single',
@@ -163,6 +168,19 @@ def _command(name: str, params_path: Path, cores: frozenset[int] | None) -> list
     if cores is not None and taskset is not None:
         command = [taskset, '-c', ','.join(map(str, sorted(cores))), *command]
     return command
+
+
+BASELINE_TREE: Path | None = None
+"""When set (``python -m bench.node_latency --against TREE``), the baseline is the node of
+that source tree (another checkout: ``git archive main | tar -x -C DIR``, built there) instead
+of the relay: a before/after comparison of the node, measured the same way."""
+
+
+def _tree(name: str) -> Path:
+    """The source tree a target runs from (its working directory: first on its path)."""
+    if name == 'relay' and BASELINE_TREE is not None:
+        return BASELINE_TREE
+    return Path(__file__).resolve().parent.parent
 
 
 def _stamp_ns(data: bytes) -> int:
@@ -200,7 +218,9 @@ class _Probe:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('bench_probe', namespace=NAMESPACE, context=self.context)
+        # A name per domain: both probes of a repeat live in this process (one rosout each).
+        self.node = rclpy.create_node(f'bench_probe_{self.domain_id}', namespace=NAMESPACE,
+                                      context=self.context)
         types = {'engine_torque': EngineTorque, 'gear': GearState, 'wheel_speeds': WheelSpeeds}
         self.publishers = {topic: self.node.create_publisher(message_type, topic, INPUT_QOS)
                            for topic, message_type in types.items()}
@@ -278,7 +298,9 @@ class _Probe:
             data = encode(speeds_layout, stamp, FRAME_ID, (40.0, 40.1, 41.5, 41.8))
             self.sent_ns[stamp] = time.perf_counter_ns()
             speeds_pub(data)
-        time.sleep(0.5)  # stragglers
+        last_call = time.monotonic() + 0.5  # stragglers: until every cap is back, or 0.5 s
+        while self.sent_ns and time.monotonic() < last_call:
+            time.sleep(0.001)
         return count, list(self.latencies_ns)
 
     def close(self) -> None:
@@ -300,17 +322,26 @@ def _stop(process: subprocess.Popen[bytes]) -> None:
             process.wait()
 
 
-def measure_target(name: str, params_path: Path, *, slow_count: int, fast_count: int,
-                   pinned: Pinning, slow_hz: float = 100.0,
-                   fast_hz: float = 1000.0) -> TargetResult:
-    """Start ``name`` (relay or node) in its own process and measure both windows."""
+@dataclass
+class _Running:
+    """A target's process and the probe talking to it."""
+
+    name: str
+    process: subprocess.Popen[bytes]
+    probe: _Probe
+
+
+@contextmanager
+def _running(name: str, params_path: Path, pinned: Pinning) -> Iterator[_Running]:
+    """Start ``name`` (relay or node) in its own process; wait until it answers, then yield."""
     env = {**os.environ, 'ROS_DOMAIN_ID': str(DOMAINS[name]),
            'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}
-    root = Path(__file__).resolve().parent.parent
-    process = subprocess.Popen(_command(name, params_path, pinned.target), env=env, cwd=root,
+    process = subprocess.Popen(_command(name, params_path, pinned.target), env=env,
+                               cwd=_tree(name),
                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    probe = _Probe(DOMAINS[name])
+    probe: _Probe | None = None
     try:
+        probe = _Probe(DOMAINS[name])
         deadline = time.monotonic() + _STARTUP_TIMEOUT_S
         while not probe.matched():
             if process.poll() is not None or time.monotonic() > deadline:
@@ -324,19 +355,57 @@ def measure_target(name: str, params_path: Path, *, slow_count: int, fast_count:
             if process.poll() is not None or time.monotonic() > deadline:
                 raise RuntimeError(f'{name}: no outputs (OK status) within the start-up time')
         probe.node.destroy_subscription(probe.state_sub)
-        windows = []
-        for rate_hz, count in ((slow_hz, slow_count), (fast_hz, fast_count)):
-            before, started = _cpu_ticks(process.pid), time.monotonic()
-            sent, latencies = probe.run(rate_hz, count)
-            cpu_s = (_cpu_ticks(process.pid) - before) / _CLOCK_TICKS_PER_S
-            cpu_pct = 100.0 * cpu_s / (time.monotonic() - started)
-            windows.append(Window(rate_hz=rate_hz, sent=sent,
-                                  latencies_us=tuple(value / 1e3 for value in latencies),
-                                  cpu_pct=cpu_pct))
+        yield _Running(name, process, probe)
     finally:
-        probe.close()
+        if probe is not None:
+            probe.close()
         _stop(process)
-    return TargetResult(name=name, slow=windows[0], fast=windows[1])
+
+
+@dataclass
+class _Pooled:
+    """One target's slices at one rate, added up."""
+
+    sent: int = 0
+    latencies_ns: list[int] = field(default_factory=list)
+    cpu_ticks: int = 0
+    elapsed_s: float = 0.0
+
+    def add_slice(self, target: _Running, rate_hz: float, count: int) -> None:
+        before, started = _cpu_ticks(target.process.pid), time.monotonic()
+        sent, latencies = target.probe.run(rate_hz, count)
+        self.cpu_ticks += _cpu_ticks(target.process.pid) - before
+        self.elapsed_s += time.monotonic() - started
+        self.sent += sent
+        self.latencies_ns += latencies
+
+    def window(self, rate_hz: float) -> Window:
+        cpu_pct = (100.0 * self.cpu_ticks / _CLOCK_TICKS_PER_S / self.elapsed_s
+                   if self.elapsed_s > 0 else float('nan'))
+        return Window(rate_hz=rate_hz, sent=self.sent,
+                      latencies_us=tuple(value / 1e3 for value in self.latencies_ns),
+                      cpu_pct=cpu_pct)
+
+
+def measure_repeat(params_path: Path, *, slow_count: int, fast_count: int, pinned: Pinning,
+                   node_first: bool = False, slices: int = SLICES, slow_hz: float = 100.0,
+                   fast_hz: float = 1000.0) -> Repeat:
+    """Both targets running, measured in alternating slices at each rate (see the module)."""
+    with _running('relay', params_path, pinned) as relay, \
+            _running('node', params_path, pinned) as node:
+        targets = (node, relay) if node_first else (relay, node)
+        windows: dict[str, list[Window]] = {'relay': [], 'node': []}
+        for rate_hz, count in ((slow_hz, slow_count), (fast_hz, fast_count)):
+            pooled = {'relay': _Pooled(), 'node': _Pooled()}
+            sizes = [count // slices + (1 if index < count % slices else 0)
+                     for index in range(slices)]
+            for index, size in enumerate(sizes):
+                for target in (targets if index % 2 == 0 else targets[::-1]):
+                    pooled[target.name].add_slice(target, rate_hz, size)
+            for name, pool in pooled.items():
+                windows[name].append(pool.window(rate_hz))
+    return Repeat(relay=TargetResult('relay', *windows['relay']),
+                  node=TargetResult('node', *windows['node']))
 
 
 def measure(params_path: Path, *, slow_count: int = 5000, fast_count: int = 5000,
@@ -344,15 +413,13 @@ def measure(params_path: Path, *, slow_count: int = 5000, fast_count: int = 5000
     """``repeats`` repeats of the relay and the node, pinned where the machine allows."""
     pinned = pinning()
     if log is not None:
-        log(f'  pinning: {pinned.describe()}')
+        log(f'  pinning: {pinned.describe()}; {SLICES} alternating slices per rate and target')
     results = []
     with _bench_process_on(pinned.bench):
         for index in range(repeats):
-            order = TARGETS if index % 2 == 0 else TARGETS[::-1]
-            measured = {name: measure_target(name, params_path, slow_count=slow_count,
-                                             fast_count=fast_count, pinned=pinned)
-                        for name in order}
-            repeat = Repeat(relay=measured['relay'], node=measured['node'])
+            repeat = measure_repeat(params_path, slow_count=slow_count, fast_count=fast_count,
+                                    pinned=pinned, node_first=index % 2 == 1,
+                                    slices=min(SLICES, slow_count, fast_count))
             results.append(repeat)
             if log is not None:
                 for line in summary_lines([repeat]):
@@ -435,3 +502,33 @@ def summary_lines(repeats: Sequence[Repeat]) -> list[str]:
             f'{window.percentile(0.99):.0f} us, CPU {window.cpu_pct:.1f} %'
             for repeat in repeats for result in (repeat.relay, repeat.node)
             for window in (result.slow, result.fast)]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m bench.node_latency``: the node against the relay, or another tree's node."""
+    import argparse
+
+    global BASELINE_TREE
+    parser = argparse.ArgumentParser(prog='python -m bench.node_latency', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--against', type=Path, metavar='TREE',
+                        help='baseline: the node of this source tree instead of the relay '
+                             '(its rows still say relay)')
+    parser.add_argument('--count', type=int, default=5000,
+                        help='wheel speeds per rate, target and repeat')
+    parser.add_argument('--repeats', type=int, default=3)
+    options = parser.parse_args(argv)
+    if options.against is not None:
+        BASELINE_TREE = options.against.resolve()
+    from bench.table import format_table
+
+    root = Path(__file__).resolve().parent.parent
+    repeats = measure(root / 'config' / 'gillespie_rwd.yaml', slow_count=options.count,
+                      fast_count=options.count, repeats=options.repeats,
+                      log=lambda line: print(line, flush=True))
+    print(format_table(rows(repeats)))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

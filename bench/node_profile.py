@@ -19,6 +19,12 @@ Before the node is built, wrappers are put around what it calls per message:
   ``wheel_speed_sample`` and ``output_messages`` (whichever the node module has: the same
   script profiles the node before and after raw CDR).
 
+The node's compiled path (``ros/raw_path.py``, the default build) calls the estimator and the
+codecs from C, past the Python-level wrappers: its breakdown has one row for all of it, the
+callbacks' own work (everything the callbacks do but publishing), which the relay's row
+compares with; the finer rows appear for a node that calls them from Python (the source
+build, ``TRACT_ESTIMATOR_PURE_PYTHON=1``, or the node before the compiled path).
+
 Each stage's cost per call is the median of its wall-clock durations (robust to the
 preemptions of a shared machine), less the cost of the timing wrappers nested inside it. The
 executor's own share is the spin thread's CPU time per step (``time.thread_time_ns``) less
@@ -308,10 +314,12 @@ def breakdown(result: Profile) -> list[tuple[str, float, float]]:
 
     callbacks = total('callback')
     inner = (total('estimator') + total('publish') + total('convert'))
-    return [
-        ('executor: wait set, tasks, coroutines (residual)',
-         result.thread_cpu_us - result.timing_us - total('take') - callbacks, 0.0),
-        ('rclpy take (typed: + deserialise, to Python)', total('take'), count('take')),
+    own_work = ('node: the callbacks\' own work, publishing excepted',
+                max(0.0, callbacks - outputs_only(stages)),
+                count('callback'))
+    # Seen only where the node calls them from Python: the compiled path (ros/raw_path.py)
+    # calls the estimator and the codecs in C, past these wrappers (one row says it all).
+    detail = [
         ('node: convert in (raw: decode; typed: message to sample)', total('convert in'),
          count('convert in')),
         ('node: Estimator.on_wheel_speeds', total('estimator on_wheel_speeds'),
@@ -321,10 +329,17 @@ def breakdown(result: Profile) -> list[tuple[str, float, float]]:
          count('estimator on_engine_torque') + count('estimator on_gear')),
         ('node: convert out (raw: encode; typed: build messages)', total('convert out'),
          count('convert out')),
-        ('node: publish the outputs (typed: + to C, serialise)', outputs_only(stages),
-         outputs_only(calls)),
         ('node: rest of the callbacks (clock, diagnostics, lock, guard)',
          max(0.0, callbacks - inner), count('callback')),
+    ] if count('estimator') > 0 else []
+    return [
+        ('executor: wait set, tasks, coroutines (residual)',
+         result.thread_cpu_us - result.timing_us - total('take') - callbacks, 0.0),
+        ('rclpy take (typed: + deserialise, to Python)', total('take'), count('take')),
+        own_work,
+        *detail,
+        ('node: publish the outputs (typed: + to C, serialise)', outputs_only(stages),
+         outputs_only(calls)),
         ('spin thread CPU, total', result.thread_cpu_us - result.timing_us, 0.0),
         ('middleware threads (process CPU - spin thread)',
          result.process_cpu_us - result.thread_cpu_us, 0.0),
@@ -344,15 +359,17 @@ def rows(node: Profile, relay: Profile) -> list[Row]:
     relay_stages = {name: value for name, value, _ in breakdown(relay)}
     table = []
     for name, value, _ in breakdown(node):
-        baseline = relay_stages[name]
+        baseline = relay_stages.get(name, 0.0)
         table.append(Row(f'profile {label}: {name} [us per step]', f'{value:.1f}',
                          f'{baseline:.1f} (relay)',
                          value / baseline if baseline > 0.05 else float('nan')))
     estimator = per_call_us(node, 'estimator on_wheel_speeds')
     total = node.thread_cpu_us - node.timing_us
-    table.append(Row(f'profile {label}: Estimator.on_wheel_speeds in the node [us per call]',
-                     f'{estimator:.1f}', f'{total:.1f} (node spin thread per step)',
-                     estimator / total if total > 0 else float('nan')))
+    if estimator == estimator:  # measured: the node calls the estimator from Python
+        table.append(Row(
+            f'profile {label}: Estimator.on_wheel_speeds in the node [us per call]',
+            f'{estimator:.1f}', f'{total:.1f} (node spin thread per step)',
+            estimator / total if total > 0 else float('nan')))
     return table
 
 
@@ -376,9 +393,9 @@ def format_profile(result: Profile) -> str:
     for name, value, calls in breakdown(result):
         lines.append(f'| {name} | {value:.1f} | {calls:.2f} |' if calls
                      else f'| {name} | {value:.1f} | |')
-    lines.append('')
-    lines.append(f'Estimator.on_wheel_speeds in the node: '
-                 f'{per_call_us(result, "estimator on_wheel_speeds"):.1f} us per call')
+    estimator = per_call_us(result, 'estimator on_wheel_speeds')
+    if estimator == estimator:  # measured (the node calls it from Python)
+        lines += ['', f'Estimator.on_wheel_speeds in the node: {estimator:.1f} us per call']
     return '\n'.join(lines)
 
 

@@ -73,6 +73,7 @@ COMPILED_MODULES: tuple[str, ...] = (
     'tract_estimator.replay.conversions',
     'tract_estimator.replay.offline',
     'tract_estimator.replay.summary',
+    'tract_estimator.ros.raw_path',
     'tract_estimator.runtime.estimator',
     'tract_estimator.runtime.finite',
     'tract_estimator.runtime.outputs',

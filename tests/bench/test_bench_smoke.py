@@ -38,16 +38,22 @@ EXPECTED_ROWS = (
     'node: drops at 1 kHz',
     'profile 1 kHz: executor',
     'profile 1 kHz: rclpy take',
+    "profile 1 kHz: node: the callbacks' own work",
+    'profile 1 kHz: node: publish',
+    'profile 1 kHz: spin thread CPU',
+    'profile 1 kHz: middleware threads',
+)
+
+DETAIL_ROWS = (
     'profile 1 kHz: node: convert in',
     'profile 1 kHz: node: Estimator.on_wheel_speeds',
     'profile 1 kHz: node: Estimator.on_engine_torque',
     'profile 1 kHz: node: convert out',
-    'profile 1 kHz: node: publish',
     'profile 1 kHz: node: rest',
-    'profile 1 kHz: spin thread CPU',
-    'profile 1 kHz: middleware threads',
     'profile 1 kHz: Estimator.on_wheel_speeds in the node [us per call]',
 )
+"""Profile rows of a node that calls the estimator and the codecs from Python (the source
+build): the compiled path calls them from C, where the profile's wrappers do not see them."""
 
 
 def test_quick_run_prints_one_table(tmp_path: Path, ros_env: dict[str, str]) -> None:
@@ -63,6 +69,7 @@ def test_quick_run_prints_one_table(tmp_path: Path, ros_env: dict[str, str]) -> 
     header = [cell.strip() for cell in table[0].strip('|').split('|')]
     assert tuple(header) == COLUMNS
     names = [line.strip('|').split('|')[0].strip() for line in table[2:]]
+    names = [name for name in names if not name.startswith(DETAIL_ROWS)]
     assert len(names) == len(EXPECTED_ROWS)
     for name, expected in zip(names, EXPECTED_ROWS, strict=True):
         assert name.startswith(expected)

@@ -105,12 +105,15 @@ def test_encoder_writes_each_topics_values(loads: tuple[float, float, float, flo
                                            scalars: list[float], status: Status, active: bool,
                                            source: FrictionSource, stamp: int,
                                            frames: list[str]) -> None:
-    """OutputEncoder gives the bytes of encode() on each topic's values(), frame after frame."""
+    """OutputEncoder (all topics, or one) gives encode() of each topic's values(), per frame."""
     record = _record(loads, slip, scalars, status, active, source, stamp)
     encoder = OutputEncoder()
     for frame in frames:
-        assert encoder.encode(record, frame) == [
-            encode(output.layout, stamp, frame, output.values(record)) for output in OUTPUTS]
+        expected = [encode(output.layout, stamp, frame, output.values(record))
+                    for output in OUTPUTS]
+        assert encoder.encode(record, frame) == expected
+        assert [encoder.encode_one(index, record, frame)
+                for index in range(len(OUTPUTS))] == expected
 
 
 @given(loads=_quads, slip=_quads, scalars=st.lists(_finite, min_size=7, max_size=7),

@@ -329,21 +329,38 @@ class OutputEncoder:
         Raises:
             StampRangeError: With ``check_stamps``, the record's stamp is not a ROS Time.
         """
+        sec, nanosec = self._stamp(record)
+        return [_pack_entry(entry, sec, nanosec, record) for entry in self._plan(frame_id)]
+
+    def encode_one(self, index: int, record: OutputRecord, frame_id: str) -> bytes:
+        """The message of the ``index``-th topic alone: ``encode(record, frame_id)[index]``.
+
+        The node publishes the cap (index 0) before it encodes the other topics.
+
+        Raises:
+            StampRangeError: With ``check_stamps``, the record's stamp is not a ROS Time.
+            IndexError: No topic ``index``.
+        """
+        sec, nanosec = self._stamp(record)
+        return _pack_entry(self._plan(frame_id)[index], sec, nanosec, record)
+
+    def _stamp(self, record: OutputRecord) -> tuple[int, int]:
         stamp = record.stamp_ns
         if self._check_stamps and not 0 <= stamp <= _MAX_STAMP_NS:
             stamp_fields(stamp)  # raises StampRangeError, saying why
-        sec, nanosec = stamp // _NS_PER_S, stamp % _NS_PER_S  # divmod's, in compiled code
-        encoded = []
-        for pack, frame, size, parts in self._plan(frame_id):
-            if len(parts) == 1:
-                encoded.append(pack(ENCAPSULATION_LE, sec, nanosec, size, frame,
-                                    *parts[0](record)))
-            else:
-                values: list[Value] = []
-                for part in parts:
-                    values.extend(part(record))
-                encoded.append(pack(ENCAPSULATION_LE, sec, nanosec, size, frame, *values))
-        return encoded
+        return stamp // _NS_PER_S, stamp % _NS_PER_S  # divmod's, in compiled code
+
+
+def _pack_entry(entry: tuple[_Pack, bytes, int, tuple[_Part, ...]], sec: int, nanosec: int,
+                record: OutputRecord) -> bytes:
+    """One topic's message from its plan entry (packer, frame id, size, getters)."""
+    pack, frame, size, parts = entry
+    if len(parts) == 1:
+        return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, *parts[0](record))
+    values: list[Value] = []
+    for part in parts:
+        values.extend(part(record))
+    return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, *values)
 
 
 _ENCODER = OutputEncoder()

@@ -18,7 +18,7 @@ The rclpy output messages (:func:`output_messages`) are built from the same tabl
 from __future__ import annotations
 
 import importlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,7 +35,7 @@ from tract_estimator_msgs.msg import (
     WheelSpeeds,
 )
 
-from tract_estimator.messages.cdr import LayoutCodec, Value, split_stamp
+from tract_estimator.messages.cdr import LayoutCodec, split_stamp
 from tract_estimator.messages.layouts import LAYOUTS, message_values, time_ns
 from tract_estimator.messages.outputs import OUTPUTS, OutputTopic, record_from_values
 from tract_estimator.messages.topics import (
@@ -47,6 +47,7 @@ from tract_estimator.messages.topics import (
     WHEEL_LOADS_TYPE,
     WHEEL_SPEEDS_TYPE,
 )
+from tract_estimator.ros.raw_path import decode_gear, decode_torque, decode_wheel_speeds
 from tract_estimator.runtime import (
     GearSample,
     InputName,
@@ -128,19 +129,6 @@ class InputDecodeError(ValueError):
     """Bytes received on an input topic that are not a message of its type."""
 
 
-def _torque_from_values(stamp_ns: int, values: Sequence[Value]) -> TorqueSample:
-    return TorqueSample(stamp_ns, float(values[0]))
-
-
-def _gear_from_values(stamp_ns: int, values: Sequence[Value]) -> GearSample:
-    return GearSample(stamp_ns, int(values[0]))
-
-
-def _wheel_speeds_from_values(stamp_ns: int, values: Sequence[Value]) -> WheelSpeedSample:
-    return WheelSpeedSample(stamp_ns, (float(values[0]), float(values[1]), float(values[2]),
-                                       float(values[3])))
-
-
 @dataclass(frozen=True, slots=True)
 class RawInput:
     """How the serialized messages of one input become the estimator's samples.
@@ -149,30 +137,38 @@ class RawInput:
         name: The input.
         message_type: Its rclpy message class (what a raw subscription is created with).
         codec: The fixed layout's decoder.
-        from_values: The sample from the stamp [ns] and the flat field values.
+        decode: The sample and frame id from the codec, the bytes and the receipt time [ns];
+            None when the fixed layout declines them (compiled: :mod:`raw_path`).
         from_message: The sample from an rclpy message and the receipt time [ns].
     """
 
     name: InputName
     message_type: type[Any]
     codec: LayoutCodec
-    from_values: Callable[[int, Sequence[Value]], Sample]
+    decode: Callable[[LayoutCodec, bytes, int], tuple[Sample, str] | None]
     from_message: Callable[[Any, int], Sample]
 
     def to_sample(self, data: bytes, receipt_ns: int) -> tuple[Sample, str]:
         """The sample of one serialized message, received at ``receipt_ns`` [ns], and its frame id.
 
         The fixed layout reads our own publishers' bytes; anything it declines goes through
-        rclpy's ``deserialize_message``, so the sample is the one a typed subscription would
-        give.
+        rclpy's ``deserialize_message`` (:meth:`deserialized`), so the sample is the one a
+        typed subscription would give.
 
         Raises:
             InputDecodeError: Neither can read ``data`` as a message of this type.
         """
-        decoded = self.codec.decode_fields(data)
-        if decoded is not None and '\x00' not in decoded[1]:  # rclpy cuts at a NUL: its way
-            stamp_ns, frame_id, values = decoded
-            return self.from_values(stamp_ns or receipt_ns, values), frame_id
+        decoded = self.decode(self.codec, data, receipt_ns)
+        if decoded is not None:
+            return decoded
+        return self.deserialized(data, receipt_ns)
+
+    def deserialized(self, data: bytes, receipt_ns: int) -> tuple[Sample, str]:
+        """The sample and frame id of ``data`` read by rclpy's ``deserialize_message``.
+
+        Raises:
+            InputDecodeError: rclpy cannot read ``data`` as a message of this type.
+        """
         try:
             message = deserialize_message(data, self.message_type)
         except Exception as err:
@@ -185,12 +181,12 @@ class RawInput:
 RAW_INPUTS: dict[InputName, RawInput] = {
     InputName.ENGINE_TORQUE: RawInput(InputName.ENGINE_TORQUE, EngineTorque,
                                       LayoutCodec(LAYOUTS[ENGINE_TORQUE_TYPE]),
-                                      _torque_from_values, torque_sample),
+                                      decode_torque, torque_sample),
     InputName.GEAR: RawInput(InputName.GEAR, GearState, LayoutCodec(LAYOUTS[GEAR_STATE_TYPE]),
-                             _gear_from_values, gear_sample),
+                             decode_gear, gear_sample),
     InputName.WHEEL_SPEEDS: RawInput(InputName.WHEEL_SPEEDS, WheelSpeeds,
                                      LayoutCodec(LAYOUTS[WHEEL_SPEEDS_TYPE]),
-                                     _wheel_speeds_from_values, wheel_speed_sample),
+                                     decode_wheel_speeds, wheel_speed_sample),
 }
 """Each input of our own message types, taken as serialized CDR."""
 

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
+from tract_estimator.ros.raw_path import InputActivity, OutputActivity
 from tract_estimator.runtime import InputName, Status
 
 if TYPE_CHECKING:
@@ -32,19 +33,6 @@ if TYPE_CHECKING:
     from tract_estimator.runtime.timing import StampClock
 
 _NS_PER_S = 1e9
-
-
-@dataclass(slots=True)
-class InputActivity:
-    """Receipts of one input on the node clock.
-
-    Attributes:
-        received_in_period: Messages received since the last report.
-        last_receipt_ns: Node-clock time of the last receipt [ns], None before the first.
-    """
-
-    received_in_period: int = 0
-    last_receipt_ns: int | None = None
 
 
 @dataclass(slots=True)
@@ -62,31 +50,28 @@ class TractionDiagnostics:
     period_start_ns: int
     activity: dict[InputName, InputActivity] = field(
         default_factory=lambda: {name: InputActivity() for name in InputName})
-    outputs_published: int = 0
+    outputs: OutputActivity = field(default_factory=OutputActivity)
     callback_errors: int = 0
     clock_jumps: int = 0
     last_clock_jump_s: float = 0.0
-    _min_margin: float = math.inf
-    _last_output: EstimatorOutput | None = None
     _rejected_at_report: dict[InputName, int] = field(
         default_factory=lambda: dict.fromkeys(InputName, 0))
     _errors_at_report: int = 0
     _clock_jumps_at_report: int = 0
     _stamp_jumps_at_report: int = 0
 
+    @property
+    def outputs_published(self) -> int:
+        """Sets of outputs published since the start."""
+        return self.outputs.published
+
     def on_input(self, name: InputName, now_ns: int) -> None:
         """Count a message received on ``name`` at node-clock time ``now_ns`` [ns]."""
-        activity = self.activity[name]
-        activity.received_in_period += 1
-        activity.last_receipt_ns = now_ns
+        self.activity[name].on_input(now_ns)
 
     def on_output(self, output: EstimatorOutput) -> None:
         """Count a published set of outputs and track the smallest margin."""
-        self.outputs_published += 1
-        self._last_output = output
-        margin = output.record.margin
-        if not math.isnan(margin):
-            self._min_margin = min(self._min_margin, margin)
+        self.outputs.on_output(output)
 
     def on_callback_error(self) -> None:
         """Count an unexpected exception caught in a callback."""
@@ -140,11 +125,11 @@ class TractionDiagnostics:
                 KeyValue(key=f'{name} rejected', value=str(input_stats.rejected)),
                 KeyValue(key=f'{name} last rejection', value=input_stats.last_rejection),
             ]
-        last = self._last_output
+        last = self.outputs.last_output
+        min_margin = self.outputs.min_margin
         values += [
             KeyValue(key='minimum margin',
-                     value=f'{self._min_margin:.6f}' if math.isfinite(self._min_margin)
-                     else 'n/a'),
+                     value=f'{min_margin:.6f}' if math.isfinite(min_margin) else 'n/a'),
             KeyValue(key='last status', value=last.status.name if last else 'n/a'),
             KeyValue(key='friction coefficient',
                      value=f'{last.record.friction_coefficient:g}' if last else 'n/a'),
@@ -174,16 +159,16 @@ class TractionDiagnostics:
         elif wheel_speeds.received_in_period == 0:
             phrases.append('no wheel_speeds during the last period')
         stale = bool(phrases) and not errors_since
-        last = self._last_output
+        last = self.outputs.last_output
         warnings: list[str] = []
         if last is not None and last.status is not Status.OK:
             warnings.append(f'{last.status.name}: {"; ".join(last.reasons)}')
         for name, count in rejected_since.items():
             if count:
                 warnings.append(f'{count} {name} rejected ({stats[name].last_rejection})')
-        if self._min_margin < 0.0:
+        if self.outputs.min_margin < 0.0:
             warnings.append(f'beyond the traction limit (minimum margin '
-                            f'{self._min_margin:.3f})')
+                            f'{self.outputs.min_margin:.3f})')
         warnings.extend(jumps)
         phrases += warnings
         if errors_since:
@@ -194,7 +179,7 @@ class TractionDiagnostics:
             level = DiagnosticStatus.WARN
         else:
             level = DiagnosticStatus.OK
-            phrases.append(f'traction margin >= {self._min_margin:.3f}')
+            phrases.append(f'traction margin >= {self.outputs.min_margin:.3f}')
         return level, '; '.join(phrases)
 
     def _start_period(self, stats: Mapping[InputName, InputStats], now_ns: int) -> None:
@@ -203,4 +188,4 @@ class TractionDiagnostics:
             activity.received_in_period = 0
         self._rejected_at_report = {name: stats[name].rejected for name in InputName}
         self._errors_at_report = self.callback_errors
-        self._min_margin = math.inf
+        self.outputs.min_margin = math.inf

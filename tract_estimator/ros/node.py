@@ -59,7 +59,6 @@ from tract_estimator.ros.conversions import (
     OUTPUT_MESSAGE_TYPES,
     RAW_INPUTS,
     InputDecodeError,
-    Sample,
     message_class,
 )
 from tract_estimator.ros.diagnostics import TractionDiagnostics
@@ -79,13 +78,10 @@ from tract_estimator.ros.parameters import (
     usage_lines,
 )
 from tract_estimator.ros.qos import DIAGNOSTICS_QOS, INPUT_QOS, OUTPUT_QOS
+from tract_estimator.ros.raw_path import RawInputPath, ReceiptClock
 from tract_estimator.runtime import (
     Estimator,
-    EstimatorOutput,
-    GearSample,
     InputName,
-    TorqueSample,
-    WheelSpeedSample,
 )
 
 if TYPE_CHECKING:
@@ -154,6 +150,10 @@ class TractEstimatorNode(TypedNode):
         self._lock = threading.Lock()
         self._estimator = Estimator(configuration.params, configuration.settings)
         self._configuration = configuration
+        # Receipt times stamp the zero-stamped inputs; a node clock that goes back (a /clock
+        # reset, a bag played with --loop) is noticed here and restarts the diagnostics.
+        self._receipt_clock = ReceiptClock(self.get_clock().handle, self._estimator,
+                                           self._on_clock_back)
         self._diagnostics = TractionDiagnostics(
             name=f'{self.get_fully_qualified_name()}: traction',
             hardware_id=configuration.hardware_id or self.get_fully_qualified_name(),
@@ -162,11 +162,28 @@ class TractEstimatorNode(TypedNode):
         # In OUTPUTS order: the cap first, it is what a torque controller waits for. They
         # are published as CDR bytes: the bytes rclpy's messages would give. Stamps
         # unchecked: an input stamped before 1970 gets outputs stamped so, as rclpy's did.
-        self._output_encoder = OutputEncoder(OUTPUTS, check_stamps=False)
-        self._output_publishers = [
+        output_publishers = [
             self.create_publisher(OUTPUT_MESSAGE_TYPES[output.type_name], output.topic,
                                   OUTPUT_QOS).publish
             for output in OUTPUTS]
+        # The per-message work of the inputs in our own types, and the publishing of every
+        # output set, in one compiled call (ros/raw_path.py).
+        activity = self._diagnostics.activity
+        self._raw_path = RawInputPath(
+            estimator=self._estimator, lock=self._lock, clock=self._receipt_clock,
+            codecs=(RAW_INPUTS[InputName.ENGINE_TORQUE].codec, RAW_INPUTS[InputName.GEAR].codec,
+                    RAW_INPUTS[InputName.WHEEL_SPEEDS].codec),
+            fallbacks=(RAW_INPUTS[InputName.ENGINE_TORQUE].deserialized,
+                       RAW_INPUTS[InputName.GEAR].deserialized,
+                       RAW_INPUTS[InputName.WHEEL_SPEEDS].deserialized),
+            activity=(activity[InputName.ENGINE_TORQUE], activity[InputName.GEAR],
+                      activity[InputName.WHEEL_SPEEDS]),
+            outputs=self._diagnostics.outputs,
+            encoder=OutputEncoder(OUTPUTS, check_stamps=False),
+            publishers=output_publishers, on_error=self._on_callback_error)
+        native_callbacks = {InputName.ENGINE_TORQUE: self._raw_path.on_engine_torque,
+                            InputName.GEAR: self._raw_path.on_gear,
+                            InputName.WHEEL_SPEEDS: self._raw_path.on_wheel_speeds}
         self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
                                                       DIAGNOSTICS_QOS)
         # The standard qos_overrides.<topic>.subscription.{depth,history,reliability}
@@ -177,21 +194,19 @@ class TractEstimatorNode(TypedNode):
             topic, input_type = inputs.topic(input_name), inputs.type_of(input_name)
             # The estimator's own types as CDR bytes (raw): no rclpy message per input.
             raw = input_type.native
-            if raw:
+            callback: Callable[[Any], None]
+            if raw:  # the compiled path catches, counts and logs (on_callback_error)
                 message_type = RAW_INPUTS[input_name].message_type
-                callback = self._native(input_name, RAW_INPUTS[input_name].to_sample)
+                callback = native_callbacks[input_name]
             else:
-                message_type, callback = adapted_types[input_name], self._adapted(input_name)
-            self.create_subscription(message_type, topic,
-                                     self._guarded(input_name.value, callback),
-                                     INPUT_QOS, qos_overriding_options=overrides, raw=raw)
+                message_type = adapted_types[input_name]
+                callback = self._guarded(input_name.value, self._adapted(input_name))
+            self.create_subscription(message_type, topic, callback, INPUT_QOS,
+                                     qos_overriding_options=overrides, raw=raw)
         self._diagnostics_timer = self.create_timer(
             configuration.diagnostics_period_s, self._guarded('diagnostics', self._report))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
-        # Receipt times stamp the zero-stamped inputs; a node clock that goes back (a /clock
-        # reset, a bag played with --loop) is noticed here and restarts the diagnostics.
-        self._last_receipt_ns: int | None = None
         self._name_checks_left = NAME_CHECKS
         self._name_timer = self.create_timer(
             NAME_CHECK_PERIOD_S, self._guarded('name check', self._check_same_name),
@@ -212,11 +227,7 @@ class TractEstimatorNode(TypedNode):
         return self._configuration.inputs
 
     def _now_ns(self) -> int:
-        # The clock's rcl handle, which the TimeSource switches to sim time with use_sim_time:
-        # what Clock.now() reads, without the Time object it builds (~3 us, once per input).
-        clock = self.get_clock().handle
-        with clock:
-            return int(clock.get_now().nanoseconds)
+        return self._receipt_clock.now_ns()
 
     def _example_keys(self) -> list[str]:
         """The vehicle, drivetrain and road keys taken from the example car."""
@@ -242,86 +253,47 @@ class TractEstimatorNode(TypedNode):
         if count > 1 or self._name_checks_left <= 0:
             self._name_timer.cancel()
 
-    def _receipt_ns(self) -> int:
-        """The node clock now [ns], watching for it going back by more than max_future_s."""
-        now_ns = self._now_ns()
-        last_ns, self._last_receipt_ns = self._last_receipt_ns, now_ns
-        if last_ns is not None and last_ns - now_ns > self._estimator.settings.max_future_s * 1e9:
-            back_s = (last_ns - now_ns) * 1e-9
-            self._diagnostics.on_clock_jump(back_s, now_ns)
-            self.get_logger().warning(
-                f'the node clock went back {back_s:.3f} s (a /clock reset, a bag played with '
-                '--loop): ages and rates restart; zero-stamped inputs are stamped on the new '
-                'time', throttle_duration_sec=ERROR_LOG_THROTTLE_S)
-        return now_ns
+    def _on_clock_back(self, back_ns: int, now_ns: int) -> None:
+        """The node clock went back ``back_ns`` [ns] to ``now_ns`` [ns] between two receipts."""
+        back_s = back_ns * 1e-9
+        self._diagnostics.on_clock_jump(back_s, now_ns)
+        self.get_logger().warning(
+            f'the node clock went back {back_s:.3f} s (a /clock reset, a bag played with '
+            '--loop): ages and rates restart; zero-stamped inputs are stamped on the new '
+            'time', throttle_duration_sec=ERROR_LOG_THROTTLE_S)
+
+    def _on_callback_error(self, what: str, err: Exception) -> None:
+        """Count and log an exception a callback caught (it never reaches the executor)."""
+        self._diagnostics.on_callback_error()
+        if isinstance(err, InputDecodeError):  # bad bytes from a publisher: no traceback
+            self.get_logger().error(f'{err}; counted in /diagnostics',
+                                    throttle_duration_sec=ERROR_LOG_THROTTLE_S)
+            return
+        trace = ''.join(traceback.format_exception(err))
+        self.get_logger().error(
+            f'{what} callback failed; counted in /diagnostics, the node continues:\n{trace}',
+            throttle_duration_sec=ERROR_LOG_THROTTLE_S)
 
     def _guarded(self, what: str, callback: Callable[..., None]) -> Callable[..., None]:
         """``callback`` wrapped so that an exception is counted and logged, never raised."""
         def run(*arguments: object) -> None:
             try:
                 callback(*arguments)
-            except InputDecodeError as err:  # bad bytes from a publisher: no traceback
-                self._diagnostics.on_callback_error()
-                self.get_logger().error(f'{err}; counted in /diagnostics',
-                                        throttle_duration_sec=ERROR_LOG_THROTTLE_S)
-            except Exception:  # noqa: BLE001 -- a callback must never take the node down
-                self._diagnostics.on_callback_error()
-                self.get_logger().error(
-                    f'{what} callback failed; counted in /diagnostics, the node continues:\n'
-                    f'{traceback.format_exc()}', throttle_duration_sec=ERROR_LOG_THROTTLE_S)
+            except Exception as err:  # noqa: BLE001 -- a callback must never take the node down
+                self._on_callback_error(what, err)
         return run
-
-    def _native(self, name: InputName,
-                to_sample: Callable[[bytes, int], tuple[Sample, str]]) -> Callable[[bytes], None]:
-        """The callback of an input in the estimator's own type: CDR bytes to the estimator."""
-        on_sample = {InputName.ENGINE_TORQUE: self._on_engine_torque,
-                     InputName.GEAR: self._on_gear,
-                     InputName.WHEEL_SPEEDS: self._on_wheel_speeds}[name]
-        on_input = self._diagnostics.on_input
-        receipt_ns = self._receipt_ns
-
-        def on_message(data: bytes) -> None:
-            now_ns = receipt_ns()
-            # Bytes that are no message of the type raise InputDecodeError here: counted as a
-            # callback error, not as an input received (its rate and age are of messages).
-            sample, frame_id = to_sample(data, now_ns)
-            on_input(name, now_ns)
-            on_sample(sample, frame_id)
-        return on_message
-
-    def _on_engine_torque(self, sample: Sample, _frame_id: str) -> None:
-        assert isinstance(sample, TorqueSample)
-        with self._lock:
-            self._estimator.on_engine_torque(sample)
-
-    def _on_gear(self, sample: Sample, _frame_id: str) -> None:
-        assert isinstance(sample, GearSample)
-        with self._lock:
-            self._estimator.on_gear(sample)
-
-    def _on_wheel_speeds(self, sample: Sample, frame_id: str) -> None:
-        assert isinstance(sample, WheelSpeedSample)
-        with self._lock:
-            output = self._estimator.on_wheel_speeds(sample)
-        self._publish(output, frame_id)
 
     def _adapted(self, name: InputName) -> Callable[[Any], None]:
         """The callback of an input in a standard type: adapt, then feed the estimator."""
         def on_message(msg: Any) -> None:
-            now_ns = self._receipt_ns()
+            now_ns = self._receipt_clock.receipt_ns()
             self._diagnostics.on_input(name, now_ns)
             with self._lock:
                 output = self._estimator.on_input(
                     self._configuration.inputs.adapters.adapt(name, msg, now_ns))
             if output is not None:  # wheel speeds: JointState has a header
-                self._publish(output, str(msg.header.frame_id))
+                self._raw_path.publish(output, str(msg.header.frame_id))
         return on_message
-
-    def _publish(self, output: EstimatorOutput, frame_id: str) -> None:
-        encoded = self._output_encoder.encode(output.record, frame_id)
-        for publish, data in zip(self._output_publishers, encoded, strict=True):
-            publish(data)
-        self._diagnostics.on_output(output)
 
     def _report(self) -> None:
         now_ns = self._now_ns()
