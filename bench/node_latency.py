@@ -56,7 +56,7 @@ FRAME_ID = 'base_link'
 NAMESPACE = f'/bench_{os.getpid()}'
 """Namespace of the target's topics: other processes on this machine that happen to use the
 same ROS domain (test suites use 1..101) neither feed the target nor answer the probe."""
-SLICES = 10
+SLICES = 50
 """Turns per rate and target in a repeat (each sends count / SLICES wheel speeds)."""
 _CLOCK_TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 _STARTUP_TIMEOUT_S = 30.0
