@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import pytest
@@ -79,7 +80,7 @@ def _rig(*, failing_publisher: int | None = None) -> _Rig:
     clock_back: list[tuple[int, int]] = []
     fallback_calls: list[bytes] = []
 
-    def publisher(index: int) -> object:
+    def publisher(index: int) -> Callable[[bytes], object]:
         def publish(data: bytes) -> None:
             if index == failing_publisher:
                 raise RuntimeError('publisher gone')
