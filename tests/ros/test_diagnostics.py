@@ -121,6 +121,39 @@ def test_sim_time_drives_timer_and_zero_stamps(ros: Ros) -> None:
                         1.1, abs_tol=1e-6)
 
 
+def test_use_sim_time_switched_live_moves_the_receipt_clock(ros: Ros) -> None:
+    """use_sim_time set on a running node: zero stamps take /clock's time, then wall time again."""
+    # No report in the test (where the node re-reads the clock's mode too): the update does it.
+    node, probe = _start(ros, '-p', 'diagnostics.period_s:=3600.0')
+    probe.publish_inputs(stamp_ns=0, torque_nm=50.0, gear=2)
+    assert wait_until(lambda: node.estimator.stats[InputName.GEAR].received == 1)
+    before_ns = time.time_ns()
+    probe.publish_inputs(stamp_ns=0, speeds_radps=SPEEDS)
+    assert wait_until(lambda: len(probe.traction_state) == 1)
+    wall_ns = probe.traction_state[-1].header.stamp.sec * 1_000_000_000 + (
+        probe.traction_state[-1].header.stamp.nanosec)
+    assert before_ns <= wall_ns <= time.time_ns()
+
+    [result] = node.set_parameters([Parameter('use_sim_time', value=True)])
+    assert result.successful
+    clock_pub = probe.node.create_publisher(Clock, '/clock', 10)
+    assert wait_until(lambda: clock_pub.get_subscription_count() > 0)
+    sim_ns = wall_ns + 100_000_000_000  # ahead: no clock jump back
+    clock_pub.publish(Clock(clock=stamp(sim_ns)))
+    assert wait_until(lambda: node.get_clock().now().nanoseconds == sim_ns)
+    probe.publish_inputs(stamp_ns=0, torque_nm=50.0, gear=2)
+    probe.publish_inputs(stamp_ns=0, speeds_radps=SPEEDS)
+    probe.wait_outputs(sim_ns)
+
+    [result] = node.set_parameters([Parameter('use_sim_time', value=False)])
+    assert result.successful
+    count = len(probe.traction_state)
+    probe.publish_inputs(stamp_ns=0, speeds_radps=SPEEDS)
+    assert wait_until(lambda: len(probe.traction_state) > count)
+    last = probe.traction_state[-1].header.stamp
+    assert abs(last.sec * 1_000_000_000 + last.nanosec - time.time_ns()) < 5_000_000_000
+
+
 def test_period_update_restarts_the_timer(ros: Ros) -> None:
     """Setting diagnostics.period_s live to 0.1 s gives about ten reports a second."""
     node, probe = _start(ros)

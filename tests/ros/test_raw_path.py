@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -93,7 +94,8 @@ def _rig(*, failing_publisher: int | None = None) -> _Rig:
 
     fallbacks: tuple[FallbackDecoder, FallbackDecoder, FallbackDecoder] = (
         refuse, refuse, refuse)
-    clock = ReceiptClock(handle, estimator, lambda back, now: clock_back.append((back, now)))
+    clock = ReceiptClock(handle, estimator, lambda back, now: clock_back.append((back, now)),
+                         sim_time=True)  # the fake handle's time
     path = RawInputPath(
         estimator=estimator, lock=threading.Lock(), clock=clock,
         codecs=(LayoutCodec(LAYOUTS[_TYPES[0]]), LayoutCodec(LAYOUTS[_TYPES[1]]),
@@ -195,8 +197,24 @@ def test_publishers_must_match_the_output_topics() -> None:
 
     with pytest.raises(ValueError, match=f'1 publishers for {len(OUTPUTS)} output topics'):
         RawInputPath(estimator=estimator, lock=threading.Lock(),
-                     clock=ReceiptClock(_ClockHandle(), estimator, lambda back, now: None),
+                     clock=ReceiptClock(_ClockHandle(), estimator, lambda back, now: None,
+                                        sim_time=False),
                      codecs=(codec, codec, codec), fallbacks=(refuse, refuse, refuse),
                      activity=(InputActivity(), InputActivity(), InputActivity()),
                      outputs=OutputActivity(), encoder=OutputEncoder(),
                      publishers=[lambda data: None], on_error=lambda what, err: None)
+
+
+def test_the_receipt_clock_reads_the_system_time_unless_on_sim_time() -> None:
+    """Off sim time it reads time.time_ns, not the handle; follow() switches between the two."""
+    handle = _ClockHandle(now_ns=123)
+    clock = ReceiptClock(handle, Estimator(gillespie_rwd()), lambda back, now: None,
+                         sim_time=False)
+    before = time.time_ns()
+    now = clock.receipt_ns()
+    assert before <= now <= time.time_ns()
+    assert not clock.sim_time
+    clock.follow(True)
+    assert (clock.sim_time, clock.now_ns()) == (True, 123)
+    clock.follow(False)
+    assert clock.now_ns() >= now

@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING, Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock
+from rclpy.clock import Clock, ROSClock
 from rclpy.clock_type import ClockType
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.utilities import remove_ros_args
@@ -153,7 +153,7 @@ class TractEstimatorNode(TypedNode):
         # Receipt times stamp the zero-stamped inputs; a node clock that goes back (a /clock
         # reset, a bag played with --loop) is noticed here and restarts the diagnostics.
         self._receipt_clock = ReceiptClock(self.get_clock().handle, self._estimator,
-                                           self._on_clock_back)
+                                           self._on_clock_back, sim_time=self._sim_time())
         self._diagnostics = TractionDiagnostics(
             name=f'{self.get_fully_qualified_name()}: traction',
             hardware_id=configuration.hardware_id or self.get_fully_qualified_name(),
@@ -229,6 +229,11 @@ class TractEstimatorNode(TypedNode):
     def _now_ns(self) -> int:
         return self._receipt_clock.now_ns()
 
+    def _sim_time(self) -> bool:
+        """Whether the node clock is on sim time (rclpy's TimeSource, after use_sim_time)."""
+        clock = self.get_clock()
+        return isinstance(clock, ROSClock) and clock.ros_time_is_active
+
     def _example_keys(self) -> list[str]:
         """The vehicle, drivetrain and road keys taken from the example car."""
         if self.get_parameter(USE_EXAMPLE_VEHICLE.name).value is not True:
@@ -296,6 +301,9 @@ class TractEstimatorNode(TypedNode):
         return on_message
 
     def _report(self) -> None:
+        # Once per report, in case the clock was switched other than by a parameter update
+        # this node saw (the receipt clock reads the system time directly unless on sim time).
+        self._receipt_clock.follow(self._sim_time())
         now_ns = self._now_ns()
         with self._lock:
             status = self._diagnostics.report(self._estimator.stats, now_ns,
@@ -323,6 +331,8 @@ class TractEstimatorNode(TypedNode):
         node when it serves the SetParameters service: here an exception leaves the previous
         configuration in force, is counted in /diagnostics and logged.
         """
+        if any(item.name == 'use_sim_time' for item in parameters):
+            self._receipt_clock.follow(self._sim_time())  # the TimeSource switched the clock
         changed = sorted(item.name for item in parameters if item.name in _PARAMETER_NAMES)
         if not changed:
             return

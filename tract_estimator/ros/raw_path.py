@@ -18,6 +18,7 @@ deserializer reads; the node clock going back; a callback error, logged by the n
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable, Sequence
 from typing import Any, Final
 
@@ -93,25 +94,46 @@ class OutputActivity:
 class ReceiptClock:
     """The node clock at receipt [ns], watching it for going back.
 
+    The node clock is rclpy's ROS clock: the system time, or the ``/clock`` time while
+    ``use_sim_time`` is on. Reading it through rclpy's rcl handle costs about 1 us in a loop
+    and 10 us when the caches are cold, as they are between two inputs of the node; the system
+    time (``time.time_ns``, the ``CLOCK_REALTIME`` that rcl's system clock reads too) costs a
+    tenth of that. So the system time is read directly while the node clock is not on sim time
+    (:meth:`follow`, which the node calls whenever ``use_sim_time`` may have changed), and the
+    rcl handle otherwise.
+
     Args:
         clock_handle: The rcl clock of the node (``Node.get_clock().handle``: the one the
             TimeSource switches to sim time with ``use_sim_time``).
         estimator: Its ``settings.max_future_s`` is how far back the clock may go unnoticed.
         on_clock_back: Called with how far it went back [ns] and the new time [ns] when it goes
             back by more than that.
+        sim_time: Whether the node clock is on sim time now.
     """
 
     def __init__(self, clock_handle: Any, estimator: Estimator,
-                 on_clock_back: Callable[[int, int], None]) -> None:
+                 on_clock_back: Callable[[int, int], None], *, sim_time: bool) -> None:
         """Start with no receipt."""
         self._handle = clock_handle
         self._estimator = estimator
         self._on_clock_back = on_clock_back
+        self._sim_time = sim_time
         self._last_ns = -1
         self._any = False
 
+    @property
+    def sim_time(self) -> bool:
+        """Whether the clock is read through rcl (the node clock on sim time)."""
+        return self._sim_time
+
+    def follow(self, sim_time: bool) -> None:
+        """The node clock is on sim time (True) or on the system time (False) from now on."""
+        self._sim_time = sim_time
+
     def now_ns(self) -> int:
         """The node clock now [ns] (what ``Clock.now()`` reads, without its Time object)."""
+        if not self._sim_time:
+            return time.time_ns()
         handle = self._handle
         with handle:
             now_ns: int = handle.get_now().nanoseconds
