@@ -6,9 +6,11 @@ import math
 from pathlib import Path
 
 import pytest
+import rclpy
 from rclpy.parameter import Parameter
 from tract_estimator_msgs.msg import TorqueCap, TractionState, WheelLoads
 
+import tract_estimator.ros.node as node_module
 from tract_estimator.config.params_file import load_params
 from tract_estimator.ros.node import TractEstimatorNode
 from tract_estimator.runtime import (
@@ -232,3 +234,23 @@ def test_namespace_remap_and_params_file_forms(ros: Ros, tmp_path: Path, section
             '/diagnostics'} <= set(topics)
     probe.publish_inputs(stamp_ns=T0_NS, speeds_radps=_speeds(0.3302))
     assert probe.wait_outputs(T0_NS)[1].friction_coefficient == pytest.approx(0.45)
+
+
+def test_the_wait_set_holds_no_more_than_the_node_needs(
+        ros: Ros, monkeypatch: pytest.MonkeyPatch) -> None:
+    """/diagnostics adds no QoS-event waitable; the name-check timer goes once its checks end."""
+    monkeypatch.setattr(node_module, 'NAME_CHECKS', 2)
+    monkeypatch.setattr(node_module, 'NAME_CHECK_PERIOD_S', 0.05)
+    ros.init(['test', '--ros-args', '--params-file', str(RWD_CONFIG)])
+    bare = rclpy.create_node('bare', context=ros.context)
+    base = len(list(bare.waitables))
+    bare.create_publisher(TorqueCap, 'extra', 1)
+    per_entity = len(list(bare.waitables)) - base  # rclpy's default event handlers
+    assert per_entity > 0
+    node = TractEstimatorNode(context=ros.context)
+    entities = len(list(node.publishers)) + len(list(node.subscriptions))
+    assert len(list(node.waitables)) == base + per_entity * (entities - 2)  # parameter_events
+    assert len(list(node.timers)) == 2  # the diagnostics report and the name check
+    ros.spin(node)
+    assert wait_until(lambda: len(list(node.timers)) == 1, 5.0)
+    assert [timer.timer_period_ns for timer in node.timers] == [1_000_000_000]

@@ -45,6 +45,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ROSClock
 from rclpy.clock_type import ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
@@ -184,8 +185,14 @@ class TractEstimatorNode(TypedNode):
         native_callbacks = {InputName.ENGINE_TORQUE: self._raw_path.on_engine_torque,
                             InputName.GEAR: self._raw_path.on_gear,
                             InputName.WHEEL_SPEEDS: self._raw_path.on_wheel_speeds}
-        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
-                                                      DIAGNOSTICS_QOS)
+        # Without rclpy's default QoS-event handlers (a log line when a subscriber asks for an
+        # incompatible QoS; reliable volatile keep-last suits every subscriber but a
+        # transient-local one): each handler is a waitable in every wait set the executor builds,
+        # about 7 us per wake-up for the two of a publisher (BENCHMARKS.md). The outputs keep
+        # theirs: a consumer of the cap with a mismatched QoS is told why it gets nothing.
+        self._diagnostics_pub = self.create_publisher(
+            DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS,
+            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
         # The standard qos_overrides.<topic>.subscription.{depth,history,reliability}
         # parameters let a deployment deepen the input queues without a code change.
         overrides = QoSOverridingOptions.with_default_policies()
@@ -256,7 +263,8 @@ class TractEstimatorNode(TypedNode):
                 'publish its own outputs and /diagnostics on the same topics; rename this one '
                 'with --ros-args -r __node:=NEW_NAME or move it with -r __ns:=/NAMESPACE')
         if count > 1 or self._name_checks_left <= 0:
-            self._name_timer.cancel()
+            # Destroyed, not only cancelled: a cancelled timer stays in every wait set.
+            self.destroy_timer(self._name_timer)
 
     def _on_clock_back(self, back_ns: int, now_ns: int) -> None:
         """The node clock went back ``back_ns`` [ns] to ``now_ns`` [ns] between two receipts."""
