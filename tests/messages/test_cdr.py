@@ -6,10 +6,13 @@ import math
 from typing import Any
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
 from tract_estimator.messages.cdr import (
+    LayoutCodec,
     decode,
     encode,
     encode_engine_torque,
@@ -173,3 +176,25 @@ def test_decode_takes_the_padding_the_options_announce() -> None:
     assert decoded is not None
     assert decoded[1] == (2,)
     assert decode(layout, data[:3] + b'\x01' + data[4:] + b'\x00\x00') is None
+
+
+@given(case=st.sampled_from(CASES), flips=st.lists(st.tuples(st.integers(0, 200),
+                                                             st.integers(0, 255)),
+                                                   max_size=3),
+       cut=st.integers(0, 8), extra=st.binary(max_size=6))
+def test_decode_fields_without_values_checks_alike(case: tuple[str, bytes, object],
+                                                   flips: list[tuple[int, int]], cut: int,
+                                                   extra: bytes) -> None:
+    """values=False accepts exactly what decoding the values accepts, with the same header."""
+    type_name, data, _ = case
+    damaged = bytearray(data)
+    for offset, value in flips:
+        if offset < len(damaged):
+            damaged[offset] = value
+    mutated = bytes(damaged[:len(damaged) - cut]) + extra
+    layout_codec = LayoutCodec(LAYOUTS[type_name])
+    full = layout_codec.decode_fields(mutated)
+    checked = layout_codec.decode_fields(mutated, values=False)
+    assert (full is None) == (checked is None)
+    if full is not None and checked is not None:
+        assert checked == (full[0], full[1], ())

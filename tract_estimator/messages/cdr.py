@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import functools
 import struct
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Final
 
@@ -113,6 +113,16 @@ def _u32(data: bytes, offset: int) -> int:
             | data[offset + 3] << 24)
 
 
+def _stamp_ns(sec: int, nanosec: int) -> int:
+    """``sec * 1e9 + nanosec`` [ns] for ``0 <= sec < 2**31``.
+
+    ``sec`` multiplied in two parts: compiled, a product stays on C integers only while both
+    factors are below 2**30, which the seconds of a stamp since 2004 are not (the whole
+    product went through the interpreter's integers, about 0.1 us a message).
+    """
+    return ((sec >> 15) * _NS_PER_S << 15) + (sec & 0x7FFF) * _NS_PER_S + nanosec
+
+
 def _bytes_at(data: bytes, offset: int, expected: bytes, size: int) -> bool:
     """Whether the ``size`` bytes of ``data`` at ``offset`` are ``expected``."""
     return len(expected) == size and all(data[offset + index] == expected[index]
@@ -143,7 +153,9 @@ class LayoutCodec:
         """No struct is compiled before the first message that needs it."""
         self.layout = layout
         self._packers: dict[str, tuple[struct.Struct, bytes, int]] = {}
-        self._bodies: dict[int, tuple[struct.Struct, int, int]] = {}
+        self._bodies: dict[int, tuple[Callable[[bytes, int], tuple[Value, ...]], int, int]] = {}
+        """Per frame id length: the body struct's ``unpack_from``, where the body starts and
+        where it ends."""
         self._last_frame: tuple[bytes, str] = (b'', '')
         """The frame id of the last message decoded, as bytes and as text."""
 
@@ -182,8 +194,12 @@ class LayoutCodec:
             entry = self._packers[frame_id] = (packer, encoded, len(encoded) + 1)
         return entry
 
-    def decode_fields(self, data: bytes) -> tuple[int, str, tuple[Value, ...]] | None:
+    def decode_fields(self, data: bytes, *, values: bool = True,
+                      ) -> tuple[int, str, tuple[Value, ...]] | None:
         """Stamp [ns], frame id and flat field values of one message; None if not this layout.
+
+        ``values`` False checks the bytes alike and gives ``()`` for the values, unread (any
+        bytes of the right length are some values of the layout).
 
         Accepted: little-endian plain CDR (``00 01``) of exactly this layout, any content in
         the alignment padding, and after the last field up to three bytes that pad the message
@@ -209,8 +225,9 @@ class LayoutCodec:
             if len(self._bodies) >= _CACHE_SIZE:
                 self._bodies.clear()
             body_struct, start = _body_struct(self.layout, size)
-            body = self._bodies[size] = (body_struct, start, start + body_struct.size)
-        unpacker, start, exact = body
+            body = self._bodies[size] = (body_struct.unpack_from, start,
+                                         start + body_struct.size)
+        unpack, start, exact = body
         padding = length - exact
         options = data[3]
         if not (padding == options if options else
@@ -227,7 +244,7 @@ class LayoutCodec:
             except UnicodeDecodeError:
                 return None
             self._last_frame = (encoded, frame_id)
-        return sec * _NS_PER_S + nanosec, frame_id, unpacker.unpack_from(data, start)
+        return _stamp_ns(sec, nanosec), frame_id, unpack(data, start) if values else ()
 
     def decode(self, data: bytes) -> tuple[DecodedHeader, tuple[Value, ...]] | None:
         """Header and flat field values of one message, or None (see :meth:`decode_fields`)."""
