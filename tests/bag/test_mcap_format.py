@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import struct
 import zlib
 from pathlib import Path
 
@@ -230,7 +231,7 @@ def test_compressed_data_longer_or_shorter_than_said_is_a_format_error() -> None
 
 def test_reader_and_writer_constants_are_the_formats() -> None:
     """The literal constants the compiled reader and writer use are mcap_format's values."""
-    from tract_estimator.bag import mcap_reader, mcap_writer
+    from tract_estimator.bag import mcap_format, mcap_reader, mcap_writer
     from tract_estimator.bag.mcap_format import MESSAGE_FIXED_SIZE, MESSAGE_HEAD, RECORD_HEAD
 
     reader = (mcap_reader._MESSAGE, mcap_reader._RECORD_HEAD_SIZE,
@@ -239,3 +240,10 @@ def test_reader_and_writer_constants_are_the_formats() -> None:
               mcap_writer._MESSAGE_HEAD_SIZE)
     assert reader == (Opcode.MESSAGE, RECORD_HEAD.size, MESSAGE_FIXED_SIZE)
     assert writer == (Opcode.MESSAGE, MESSAGE_FIXED_SIZE, MESSAGE_HEAD.size)
+    assert mcap_writer._MESSAGE_PREFIX.size + mcap_writer._MESSAGE_TIMES.size == (
+        MESSAGE_HEAD.size)
+    # Where each field of a Message record lies: the sizes of MESSAGE_HEAD's leading fields.
+    offsets = (mcap_format._LENGTH_AT, mcap_format._CHANNEL_ID_AT, mcap_format._SEQUENCE_AT,
+               mcap_format._LOG_TIME_AT, mcap_format._PUBLISH_TIME_AT, mcap_format._DATA_AT)
+    assert offsets == tuple(struct.calcsize(MESSAGE_HEAD.format[:count])
+                            for count in range(2, 8))

@@ -43,6 +43,10 @@ from tract_estimator.bag.mcap_format import (
     McapFormatError,
     NotMcapError,
     SchemaRecord,
+    message_channel_id,
+    message_data,
+    message_log_time,
+    message_publish_time,
 )
 from tract_estimator.bag.mcap_reader import McapFile
 from tract_estimator.bag.mcap_writer import McapWriter
@@ -140,6 +144,75 @@ class BagMessage:
         self.log_time_ns = log_time_ns
         self.publish_time_ns = publish_time_ns
         self.data = data
+
+
+@dataclass(slots=True)
+class RecordBatch:
+    """Messages of one file of a bag as stored, in log-time order: the records, not objects.
+
+    What a loop over every message of a long bag reads (:meth:`BagReader.record_batches`):
+    each message's fields are read where its record lies
+    (:func:`~tract_estimator.bag.mcap_format.message_log_time` and its siblings, at each
+    position), and a writer copies the record as it is
+    (:meth:`~tract_estimator.bag.mcap_writer.McapWriter.copy_record`);
+    :meth:`message` makes the :class:`BagMessage` of one.
+
+    Attributes:
+        file: Which file of the bag the messages are in (0, 1, ...): channel ids are a file's.
+        records: The bytes holding the Message records (each checked to be whole).
+        positions: The offset of each message's record in ``records``, in log-time order.
+    """
+
+    file: Final[int]
+    records: Final[bytes]
+    positions: Final[list[int]]
+    _channels: Final[dict[int, BagChannel]]
+    _path: Final[Path]
+
+    def __init__(self, file: int, records: bytes, positions: list[int],
+                 channels: dict[int, BagChannel], path: Path) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.file = file
+        self.records = records
+        self.positions = positions
+        self._channels = channels
+        self._path = path
+
+    def channel(self, channel_id: int) -> BagChannel:
+        """The channel of this file with id ``channel_id``.
+
+        Raises:
+            BagError: The file defines no such channel.
+        """
+        channel = self._channels.get(channel_id)
+        if channel is None:
+            raise BagError(f'{self._path}: a message is on channel {channel_id}, which the file '
+                           'does not define')
+        return channel
+
+    def message(self, position: int) -> BagMessage:
+        """The message whose record is at ``position``.
+
+        Raises:
+            BagError: Its channel is not defined in the file.
+        """
+        records = self.records
+        return BagMessage(self.channel(message_channel_id(records, position)),
+                          message_log_time(records, position),
+                          message_publish_time(records, position),
+                          message_data(records, position))
+
+    def at(self, positions: list[int]) -> RecordBatch:
+        """The messages of the same records at ``positions`` instead."""
+        return RecordBatch(self.file, self.records, positions, self._channels, self._path)
+
+    def messages(self) -> list[BagMessage]:
+        """Every message, in order.
+
+        Raises:
+            BagError: A message's channel is not defined in the file.
+        """
+        return [self.message(position) for position in self.positions]
 
 
 class BagWriter(McapWriter):
@@ -362,23 +435,14 @@ class _File:
                          for channel_id, channel in self.mcap.channels.items()}
         self.message_count = self.mcap.message_count
 
-    def messages(self, topics: set[str] | None) -> Iterator[BagMessage]:
-        for batch in self.batches(topics):
-            yield from batch
-
-    def batches(self, topics: set[str] | None) -> Iterator[list[BagMessage]]:
+    def batches(self, number: int, topics: set[str] | None) -> Iterator[RecordBatch]:
+        """The messages (of ``topics`` only, when given) as :class:`RecordBatch` es."""
         channels = self.channels
         ids = None if topics is None else {channel_id for channel_id, channel
                                            in channels.items() if channel.topic in topics}
         try:
-            for batch in self.mcap.message_batches(ids):
-                try:
-                    messages = [BagMessage(channels[channel_id], log_time, publish_time, data)
-                                for log_time, channel_id, _, publish_time, data in batch]
-                except KeyError as err:
-                    raise BagError(f'{self.path}: a message is on channel {err.args[0]}, '
-                                   'which the file does not define') from err
-                yield messages
+            for batch in self.mcap.record_batches(ids):
+                yield RecordBatch(number, batch.records, batch.positions, channels, self.path)
         except McapFormatError as err:
             raise BagError(f'{err} (after the messages read so far; {REPAIR_HINT})') from err
         except OSError as err:
@@ -462,19 +526,54 @@ class BagReader:
         Raises:
             BagError: A file turns out damaged while reading it.
         """
+        if len(self._files) == 1:
+            for batch in self.record_batches(topics):
+                yield batch.messages()
+            return
+        merged: list[BagMessage] = []
+        for batch in self.record_batches(topics):
+            for position in batch.positions:
+                merged.append(batch.message(position))
+                if len(merged) >= _MERGED_BATCH:
+                    yield merged
+                    merged = []
+        if merged:
+            yield merged
+
+    def record_batches(self, topics: Iterable[str] | None = None) -> Iterator[RecordBatch]:
+        """:meth:`messages` as the records they are: a chunk's at a time, for a fast loop.
+
+        A bag of several files is merged by log time (ties: the earlier file first); each
+        batch then holds a run of messages of one chunk.
+
+        Raises:
+            BagError: A file turns out damaged while reading it.
+        """
         wanted = set(topics) if topics is not None else None
         if len(self._files) == 1:
-            yield from self._files[0].batches(wanted)
+            yield from self._files[0].batches(0, wanted)
             return
-        streams = [file.messages(wanted) for file in self._files]
-        batch: list[BagMessage] = []
-        for message in heapq.merge(*streams, key=lambda message: message.log_time_ns):
-            batch.append(message)
-            if len(batch) >= _MERGED_BATCH:
-                yield batch
-                batch = []
-        if batch:
-            yield batch
+        streams = [self._positions(number, file, wanted)
+                   for number, file in enumerate(self._files)]
+        run: RecordBatch | None = None
+        for _, batch, position in heapq.merge(*streams, key=lambda entry: entry[0]):
+            if run is not None and run.records is batch.records:
+                run.positions.append(position)
+                continue
+            if run is not None:
+                yield run
+            run = batch.at([position])
+        if run is not None:
+            yield run
+
+    @staticmethod
+    def _positions(number: int, file: _File, topics: set[str] | None,
+                   ) -> Iterator[tuple[int, RecordBatch, int]]:
+        """Each message of one file as (log time, its batch, its position), for the merge."""
+        for batch in file.batches(number, topics):
+            records = batch.records
+            for position in batch.positions:
+                yield message_log_time(records, position), batch, position
 
     def decode(self, message: BagMessage) -> Any:
         """Decode a message with its channel's ``ros2msg`` schema (see :class:`MessageDecoder`).

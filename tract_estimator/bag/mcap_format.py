@@ -19,6 +19,7 @@ import sys
 from array import array
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import Final
 
 from tract_estimator.compiled import register_pickling
 
@@ -150,6 +151,65 @@ def pack_chunk_head(*, message_start_time: int, message_end_time: int, uncompres
                                uncompressed_crc)
               + _string(compression) + _U64.pack(data_size))
     return RECORD_HEAD.pack(Opcode.CHUNK, len(fields) + data_size) + fields
+
+
+# A Message record read where it lies, in the records of a chunk (or a record read alone):
+# its fields at fixed offsets from the record's start, read byte by byte (compiled: on C
+# integers, no struct call, no tuple, no integer objects). Literal constants, so that the
+# compiled module reads them as C constants (tests/bag/test_mcap_format.py checks them against
+# MESSAGE_HEAD).
+_LENGTH_AT: Final = 1
+_CHANNEL_ID_AT: Final = 9
+_SEQUENCE_AT: Final = 11
+_LOG_TIME_AT: Final = 15
+_PUBLISH_TIME_AT: Final = 23
+_DATA_AT: Final = 31
+"""Offsets in a Message record of its content length, fields and data [bytes]."""
+
+
+def _u16_at(data: bytes, offset: int) -> int:
+    return data[offset] | data[offset + 1] << 8
+
+
+def _u32_at(data: bytes, offset: int) -> int:
+    return (data[offset] | data[offset + 1] << 8 | data[offset + 2] << 16
+            | data[offset + 3] << 24)
+
+
+def _u64_at(data: bytes, offset: int) -> int:
+    return (data[offset] | data[offset + 1] << 8 | data[offset + 2] << 16
+            | data[offset + 3] << 24 | data[offset + 4] << 32 | data[offset + 5] << 40
+            | data[offset + 6] << 48 | data[offset + 7] << 56)
+
+
+def record_end(records: bytes, position: int) -> int:
+    """Where the record at ``position`` of ``records`` ends: its start, head and content."""
+    return position + 9 + _u64_at(records, position + _LENGTH_AT)
+
+
+def message_channel_id(records: bytes, position: int) -> int:
+    """The channel id of the Message record at ``position`` of ``records``."""
+    return _u16_at(records, position + _CHANNEL_ID_AT)
+
+
+def message_sequence(records: bytes, position: int) -> int:
+    """The sequence number of the Message record at ``position`` of ``records``."""
+    return _u32_at(records, position + _SEQUENCE_AT)
+
+
+def message_log_time(records: bytes, position: int) -> int:
+    """The log time [ns] of the Message record at ``position`` of ``records``."""
+    return _u64_at(records, position + _LOG_TIME_AT)
+
+
+def message_publish_time(records: bytes, position: int) -> int:
+    """The publish time [ns] of the Message record at ``position`` of ``records``."""
+    return _u64_at(records, position + _PUBLISH_TIME_AT)
+
+
+def message_data(records: bytes, position: int) -> bytes:
+    """The data of the Message record at ``position`` of ``records`` (a copy)."""
+    return records[position + _DATA_AT:record_end(records, position)]
 
 
 def pack_message_index(channel_id: int, entries: list[int]) -> bytes:

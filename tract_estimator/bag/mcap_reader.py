@@ -28,7 +28,7 @@ import itertools
 import os
 import struct
 import zlib
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import IO, Final
 
@@ -36,9 +36,7 @@ from tract_estimator.bag.mcap_format import (
     FOOTER_CRC_PREFIX,
     FOOTER_SIZE,
     MAGIC,
-    MESSAGE_FIELDS,
     MESSAGE_FIXED_SIZE,
-    MESSAGE_HEAD,
     RECORD_HEAD,
     AttachmentRecord,
     ChannelRecord,
@@ -51,6 +49,11 @@ from tract_estimator.bag.mcap_format import (
     Opcode,
     SchemaRecord,
     Statistics,
+    message_channel_id,
+    message_data,
+    message_log_time,
+    message_publish_time,
+    message_sequence,
     parse_attachment,
     parse_channel,
     parse_chunk,
@@ -59,6 +62,7 @@ from tract_estimator.bag.mcap_format import (
     parse_metadata,
     parse_schema,
     parse_statistics,
+    record_end,
 )
 from tract_estimator.compiled import register_pickling
 
@@ -104,12 +108,61 @@ class ChunkPlace:
 
 
 @dataclass(slots=True)
-class ChunkContents:
-    """What one chunk holds: its messages in file order, and schemas and channels defined in it."""
+class MessageRecords:
+    """Message records to read in turn, where they lie: in a chunk's records, or read alone.
 
-    messages: list[RawMessage] = field(default_factory=list)
+    Their fields are read in place (:func:`~tract_estimator.bag.mcap_format.message_log_time`
+    and its siblings), and a writer copies a record from here as it is
+    (:meth:`~tract_estimator.bag.mcap_writer.McapWriter.copy_record`): no object per message.
+
+    Attributes:
+        records: The bytes holding the records (checked: each Message record is whole).
+        positions: The offset of each Message record in ``records``, in the order to read them.
+    """
+
+    records: Final[bytes]
+    positions: Final[list[int]]
+
+    def __init__(self, records: bytes, positions: list[int]) -> None:
+        """Set the fields in order (written out for mypyc: see :mod:`tract_estimator.compiled`)."""
+        self.records = records
+        self.positions = positions
+
+    def messages(self) -> list[RawMessage]:
+        """The messages as tuples, in order."""
+        records = self.records
+        return [raw_message(records, position) for position in self.positions]
+
+
+def raw_message(records: bytes, position: int) -> RawMessage:
+    """The Message record at ``position`` of ``records`` as a tuple."""
+    return (message_log_time(records, position), message_channel_id(records, position),
+            message_sequence(records, position), message_publish_time(records, position),
+            message_data(records, position))
+
+
+@dataclass(slots=True)
+class ChunkContents:
+    """What one chunk holds: its Message records in file order, Schema and Channel records.
+
+    Attributes:
+        records: The chunk's uncompressed records.
+        positions: The offset of each Message record in ``records``, in file order.
+        ordered: Whether their log times never decrease in file order.
+        schemas: The Schema records in the chunk (when asked for).
+        channels: The Channel records in the chunk (when asked for).
+    """
+
+    records: bytes = b''
+    positions: list[int] = field(default_factory=list)
+    ordered: bool = True
     schemas: list[SchemaRecord] = field(default_factory=list)
     channels: list[ChannelRecord] = field(default_factory=list)
+
+    @property
+    def messages(self) -> list[RawMessage]:
+        """The messages as tuples, in file order."""
+        return MessageRecords(self.records, self.positions).messages()
 
 
 _PIECE = 1 << 20
@@ -185,51 +238,43 @@ def decompress(chunk: ChunkRecord, what: str) -> bytes:
 
 
 def chunk_contents(data: bytes, what: str, *, definitions: bool) -> ChunkContents:
-    """Parse a chunk's uncompressed records; also its Schema and Channel records if asked."""
-    contents = ChunkContents()
-    messages = contents.messages
-    head, fields_size = RECORD_HEAD, MESSAGE_FIXED_SIZE
-    unpack_head, unpack_fields = head.unpack_from, MESSAGE_FIELDS.unpack_from
-    unpack_message = MESSAGE_HEAD.unpack_from
+    """Check a chunk's uncompressed records, find its messages, and its definitions if asked.
+
+    Each record must fit in the chunk, and each Message record hold its fields; a Message's
+    fields and data stay where they are (:class:`ChunkContents` holds their offsets). Schema
+    and Channel records are parsed only with ``definitions``.
+    """
+    contents = ChunkContents(records=data)
+    positions = contents.positions
+    ordered = True
+    previous = 0
     position, end = 0, len(data)
     while position < end:
         if position + _RECORD_HEAD_SIZE > end:
             raise McapFormatError(f'{what}: a record header runs past the end of the chunk')
+        opcode = data[position]
         start = position + _RECORD_HEAD_SIZE
-        if data[position] == _MESSAGE and start + _MESSAGE_FIXED_SIZE <= end:
-            # A Message record's head and fields in one call; the checks and their order as
-            # below (the fields read are dropped if the record is too short to hold them).
-            # Typed, so that the compiled loop does its arithmetic on C integers.
-            fields: tuple[int, int, int, int, int, int] = unpack_message(data, position)
-            _, length, channel_id, sequence, log_time, publish_time = fields
-            position = start + length
-            if position > end:
-                raise McapFormatError(f'{what}: a record of {length} bytes runs past the end '
-                                      'of the chunk')
-            if length < _MESSAGE_FIXED_SIZE:
-                raise McapFormatError(f'{what}: a Message record of {length} bytes is too '
-                                      'short')
-            messages.append((log_time, channel_id, sequence, publish_time,
-                             data[start + _MESSAGE_FIXED_SIZE:position]))
-            continue
-        opcode, length = unpack_head(data, position)
-        position = start + length
-        if position > end:
-            raise McapFormatError(f'{what}: a record of {length} bytes runs past the end of '
-                                  'the chunk')
+        following = record_end(data, position)
+        if following > end:
+            raise McapFormatError(f'{what}: a record of {following - start} bytes runs past '
+                                  'the end of the chunk')
         if opcode == _MESSAGE:
-            if length < fields_size:
-                raise McapFormatError(f'{what}: a Message record of {length} bytes is too '
-                                      'short')
-            channel_id, sequence, log_time, publish_time = unpack_fields(data, start)
-            messages.append((log_time, channel_id, sequence, publish_time,
-                             data[start + fields_size:position]))
+            if following - start < _MESSAGE_FIXED_SIZE:
+                raise McapFormatError(f'{what}: a Message record of {following - start} bytes '
+                                      'is too short')
+            log_time = message_log_time(data, position)
+            if positions and log_time < previous:
+                ordered = False
+            previous = log_time
+            positions.append(position)
         elif definitions and opcode == _SCHEMA:
-            contents.schemas.append(parse_schema(FieldReader(data, start, position,
+            contents.schemas.append(parse_schema(FieldReader(data, start, following,
                                                              f'{what}: Schema')))
         elif definitions and opcode == _CHANNEL:
-            contents.channels.append(parse_channel(FieldReader(data, start, position,
+            contents.channels.append(parse_channel(FieldReader(data, start, following,
                                                                f'{what}: Channel')))
+        position = following
+    contents.ordered = ordered
     return contents
 
 
@@ -382,19 +427,23 @@ class McapFile:
         """The messages of one chunk, in file order."""
         return read_chunk(self._stream, self.size, place, self.name)
 
-    def _loose_message(self, offset: int, length: int) -> RawMessage:
-        return read_loose_message(self._stream, offset, length, self.name)
-
     def messages(self, channel_ids: set[int] | None = None) -> Iterator[RawMessage]:
         """The messages (of ``channel_ids`` only, when given) in log-time order."""
-        for batch in self.message_batches(channel_ids):
-            yield from batch
+        for batch in self.record_batches(channel_ids):
+            yield from batch.messages()
 
     def message_batches(self, channel_ids: set[int] | None = None) -> Iterator[list[RawMessage]]:
-        """:meth:`messages` in lists, one per chunk when chunks do not overlap in time.
+        """:meth:`messages` in lists, one per chunk when chunks do not overlap in time."""
+        for batch in self.record_batches(channel_ids):
+            yield batch.messages()
+
+    def record_batches(self, channel_ids: set[int] | None = None,
+                       ) -> Iterator[MessageRecords]:
+        """:meth:`messages` as the records they are, a chunk's at a time if chunks do not overlap.
 
         Reading chunk by chunk is the fast path: a chunk's messages need sorting only if it
-        holds them out of order. Overlapping chunks, or messages outside chunks, are merged.
+        holds them out of order. Overlapping chunks, or messages outside chunks, are merged
+        (one record at a time).
         """
         chunks = [place for place in self.chunks if channel_ids is None
                   or place.channel_ids is None or place.channel_ids & channel_ids]
@@ -405,28 +454,26 @@ class McapFile:
                 and earlier.offset < later.offset)
             for earlier, later in itertools.pairwise(ordered))
         if not sequential:
-            wanted: Callable[[RawMessage], bool] = (
-                (lambda message: True) if channel_ids is None
-                else (lambda message: message[1] in channel_ids))
-            for message in self._merged(ordered, wanted):
-                yield [message]
+            yield from self._merged(ordered, channel_ids)
             return
         for place in ordered:
-            messages = self.read_chunk(place).messages
+            contents = self.read_chunk(place)
+            records, positions = contents.records, contents.positions
             if channel_ids is not None:
-                messages = [message for message in messages if message[1] in channel_ids]
-            if any(earlier[0] > later[0] for earlier, later in itertools.pairwise(messages)):
-                messages.sort(key=lambda message: message[0])
-            yield messages
+                positions = [position for position in positions
+                             if message_channel_id(records, position) in channel_ids]
+            if not contents.ordered:
+                positions.sort(key=lambda position: message_log_time(records, position))
+            yield MessageRecords(records, positions)
 
     def _merged(self, chunks: list[ChunkPlace],
-                wanted: Callable[[RawMessage], bool]) -> Iterator[RawMessage]:
+                channel_ids: set[int] | None) -> Iterator[MessageRecords]:
         """Chunks and loose messages merged by (log time, file offset, place in the chunk).
 
         A chunk is read when its start time comes up, and a loose message when its own time
         does, as mcap's reader does: the heap holds the chunks read but not yet yielded.
         """
-        heap: list[tuple[int, int, int, ChunkPlace | tuple[int, int] | RawMessage]] = [
+        heap: list[tuple[int, int, int, ChunkPlace | tuple[int, int] | MessageRecords]] = [
             (place.message_start_time, place.offset, _CHUNK_ENTRY, place) for place in chunks]
         heap.extend((log_time, offset, _LOOSE_ENTRY, (offset, length))
                     for log_time, offset, length in self.loose)
@@ -435,16 +482,21 @@ class McapFile:
             _, offset, kind, item = heapq.heappop(heap)
             if kind == _CHUNK_ENTRY:
                 assert isinstance(item, ChunkPlace)
-                for number, message in enumerate(self.read_chunk(item).messages):
-                    if wanted(message):
-                        heapq.heappush(heap, (message[0], offset, number, message))
+                contents = self.read_chunk(item)
+                records = contents.records
+                for number, position in enumerate(contents.positions):
+                    if channel_ids is None or (
+                            message_channel_id(records, position) in channel_ids):
+                        heapq.heappush(heap, (message_log_time(records, position), offset,
+                                              number, MessageRecords(records, [position])))
             elif kind == _LOOSE_ENTRY:
                 loose_offset, length = item  # type: ignore[misc]
-                message = self._loose_message(loose_offset, length)
-                if wanted(message):
-                    yield message
+                record = read_loose_record(self._stream, loose_offset, length, self.name)
+                if channel_ids is None or message_channel_id(record, 0) in channel_ids:
+                    yield MessageRecords(record, [0])
             else:
-                yield item  # type: ignore[misc]
+                assert isinstance(item, MessageRecords)
+                yield item
 
 
 def _read_at(stream: IO[bytes], offset: int, size: int, name: str) -> bytes:
@@ -473,11 +525,14 @@ def read_chunk(stream: IO[bytes], file_size: int, place: ChunkPlace, name: str, 
     return chunk_contents(decompress(chunk, what), what, definitions=definitions)
 
 
+def read_loose_record(stream: IO[bytes], offset: int, length: int, name: str) -> bytes:
+    """The whole Message record at ``offset`` (outside chunks), of content ``length`` bytes."""
+    return _read_at(stream, offset, RECORD_HEAD.size + length, name)
+
+
 def read_loose_message(stream: IO[bytes], offset: int, length: int, name: str) -> RawMessage:
     """The Message record at ``offset`` (outside chunks), of content ``length`` bytes."""
-    data = _read_at(stream, offset + RECORD_HEAD.size, length, name)
-    channel_id, sequence, log_time, publish_time = MESSAGE_FIELDS.unpack_from(data)
-    return log_time, channel_id, sequence, publish_time, data[MESSAGE_FIXED_SIZE:]
+    return raw_message(read_loose_record(stream, offset, length, name), 0)
 
 
 def records_of(data: bytes, what: str) -> Iterator[tuple[int, FieldReader]]:
@@ -569,13 +624,15 @@ def _scan_record(result: ScanResult, opcode: int, content: bytes, position: int,
             result.schemas.setdefault(schema.id, schema)
         for channel in contents.channels:
             result.channels.setdefault(channel.id, channel)
-        if contents.messages:
-            times = [message[0] for message in contents.messages]
+        records, positions = contents.records, contents.positions
+        if positions:
+            times = [message_log_time(records, place) for place in positions]
             result.chunks.append(ChunkPlace(
                 offset=position, length=RECORD_HEAD.size + len(content),
                 message_start_time=min(times), message_end_time=max(times),
-                channel_ids=frozenset(message[1] for message in contents.messages)))
-            result.messages += len(contents.messages)
+                channel_ids=frozenset(message_channel_id(records, place)
+                                      for place in positions)))
+            result.messages += len(positions)
     elif opcode == Opcode.METADATA:
         result.metadata.append(parse_metadata(fields))
     elif opcode == Opcode.ATTACHMENT:

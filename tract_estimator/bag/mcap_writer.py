@@ -2,7 +2,8 @@
 
 It writes what ``mcap.writer.Writer`` (mcap 1.6) writes with ``compression=NONE``,
 ``index_types=ALL``, ``enable_crcs=True`` and its other defaults, byte for byte
-(``tests/bag/test_mcap_writer.py`` compares the two), so that regenerated bags stay identical:
+(``tests/bag/test_bag_fast_paths.py`` compares the two), so that regenerated bags stay
+identical:
 
 - the magic and a Header;
 - Schema and Channel records go into the open chunk as they are added; a chunk is closed once
@@ -15,11 +16,15 @@ It writes what ``mcap.writer.Writer`` (mcap 1.6) writes with ``compression=NONE`
   ChunkIndex, AttachmentIndex and MetadataIndex records, each group listed by a SummaryOffset,
   empty groups too), the Footer with the summary CRC, and the magic.
 
-Positions are counted here rather than asked of the stream, so any binary stream will do.
+A message copied from another MCAP file's records (:meth:`McapWriter.copy_record`) and the
+messages of one log time on several channels (:meth:`McapWriter.write_messages`) give the bytes
+:meth:`McapWriter.write` gives for each. Positions are counted here rather than asked of the
+stream, so any binary stream will do.
 """
 
 from __future__ import annotations
 
+import struct
 import zlib
 from typing import IO, Final
 
@@ -29,8 +34,13 @@ from tract_estimator.bag.mcap_format import (
     MAGIC,
     MESSAGE_HEAD,
     ChunkIndex,
+    McapFormatError,
     Opcode,
     Statistics,
+    message_channel_id,
+    message_log_time,
+    message_publish_time,
+    message_sequence,
     pack_attachment,
     pack_attachment_index,
     pack_channel,
@@ -45,6 +55,7 @@ from tract_estimator.bag.mcap_format import (
     pack_schema,
     pack_statistics,
     pack_summary_offset,
+    record_end,
 )
 
 # Literal constants: the compiled module reads them as C constants, not from its globals per
@@ -55,6 +66,12 @@ _MESSAGE_FIXED_SIZE: Final = 22
 """``MESSAGE_FIXED_SIZE``."""
 _MESSAGE_HEAD_SIZE: Final = 31
 """``MESSAGE_HEAD.size``."""
+_MESSAGE_PREFIX: Final = struct.Struct('<BQHI')
+"""A Message record up to its times: opcode, length, channel id, sequence."""
+_MESSAGE_TIMES: Final = struct.Struct('<QQ')
+"""A Message record's log and publish time."""
+_PREFIX_CACHE_SIZE: Final = 64
+"""Channel and length pairs whose packed prefix a writer keeps (``write_messages``)."""
 
 
 class McapWriter:
@@ -75,8 +92,8 @@ class McapWriter:
         self._stream = stream
         self._offset = 0
         self._chunk_size = chunk_size
-        self._chunk: list[bytes] = []
-        """The open chunk's records, joined when it is written."""
+        self._chunk = bytearray()
+        """The open chunk's records (one buffer added to: no list of parts joined at the end)."""
         self._chunk_length = 0
         """Their length [bytes]."""
         self._chunk_messages = 0
@@ -90,6 +107,8 @@ class McapWriter:
         self._attachment_indexes: list[bytes] = []
         self._metadata_indexes: list[bytes] = []
         self._pack_message_head = MESSAGE_HEAD.pack
+        self._prefixes: dict[int, bytes] = {}
+        """Packed :data:`_MESSAGE_PREFIX` (sequence 0) by ``data length << 16 | channel id``."""
         self.statistics = Statistics()
         """Counts and time range; the Statistics record of the summary. The message count is
         that of the messages written so far, the time range and the per-channel counts those of
@@ -122,6 +141,80 @@ class McapWriter:
     def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
               publish_time_ns: int | None = None, sequence: int = 0) -> None:
         """Add a Message record; ``publish_time_ns`` defaults to the log time (as rosbag2)."""
+        offset = self._index(channel_id, log_time_ns)
+        chunk = self._chunk
+        chunk += self._pack_message_head(
+            _MESSAGE, _MESSAGE_FIXED_SIZE + len(data), channel_id, sequence, log_time_ns,
+            log_time_ns if publish_time_ns is None else publish_time_ns)
+        chunk += data
+        self._chunk_length = offset + _MESSAGE_HEAD_SIZE + len(data)
+        if self._chunk_length > self._chunk_size:
+            self._finish_chunk()
+
+    def copy_record(self, channel_id: int, records: bytes, position: int) -> None:
+        """Add the Message record at ``position`` of ``records`` (as another file holds it).
+
+        What :meth:`write` adds for its data, log and publish time on ``channel_id`` with
+        sequence 0, byte for byte: the record itself when it is on ``channel_id`` with
+        sequence 0 already (a copy of its bytes, no head packed), else its data with a new
+        head.
+
+        Raises:
+            McapFormatError: There is no whole Message record at ``position``.
+        """
+        size = len(records)
+        if not (position >= 0 and position + _MESSAGE_HEAD_SIZE <= size
+                and records[position] == _MESSAGE):
+            raise McapFormatError(f'no Message record at offset {position} of the records')
+        end = record_end(records, position)
+        if not position + _MESSAGE_HEAD_SIZE <= end <= size:
+            raise McapFormatError(f'the Message record at offset {position} of the records '
+                                  'does not fit in them')
+        log_time_ns = message_log_time(records, position)
+        if (message_channel_id(records, position) != channel_id
+                or message_sequence(records, position) != 0):
+            self.write(channel_id, log_time_ns, records[position + _MESSAGE_HEAD_SIZE:end],
+                       publish_time_ns=message_publish_time(records, position))
+            return
+        offset = self._index(channel_id, log_time_ns)
+        self._chunk += records[position:end]
+        self._chunk_length = offset + end - position
+        if self._chunk_length > self._chunk_size:
+            self._finish_chunk()
+
+    def write_messages(self, channel_ids: tuple[int, ...], log_time_ns: int,
+                       messages: list[bytes]) -> None:
+        """Add one Message record per channel, its message the one of the same index.
+
+        All at ``log_time_ns`` (the publish time too), sequence 0: what :meth:`write` adds
+        for each in turn, byte for byte (a chunk may close between them), with the two times
+        packed once and each record's opcode, length, channel id and sequence kept packed
+        per channel and length.
+        """
+        times = _MESSAGE_TIMES.pack(log_time_ns, log_time_ns)
+        prefixes = self._prefixes
+        for number in range(len(channel_ids)):
+            channel_id = channel_ids[number]
+            data = messages[number]
+            size = len(data)
+            key = size << 16 | channel_id
+            prefix = prefixes.get(key)
+            if prefix is None:
+                if len(prefixes) >= _PREFIX_CACHE_SIZE:
+                    prefixes.clear()
+                prefix = prefixes[key] = _MESSAGE_PREFIX.pack(
+                    _MESSAGE, _MESSAGE_FIXED_SIZE + size, channel_id, 0)
+            offset = self._index(channel_id, log_time_ns)
+            chunk = self._chunk
+            chunk += prefix
+            chunk += times
+            chunk += data
+            self._chunk_length = offset + _MESSAGE_HEAD_SIZE + size
+            if self._chunk_length > self._chunk_size:
+                self._finish_chunk()
+
+    def _index(self, channel_id: int, log_time_ns: int) -> int:
+        """Count a message of the open chunk and index it; its offset in the chunk."""
         self.statistics.message_count += 1
         if self._chunk_messages == 0 or log_time_ns < self._chunk_start_time:
             self._chunk_start_time = log_time_ns
@@ -134,20 +227,11 @@ class McapWriter:
         entries.append(log_time_ns)
         entries.append(offset)
         self._chunk_messages += 1
-        # The record's head and its data as two parts of the chunk, joined once when the
-        # chunk is written (no copy into a growing buffer per message).
-        chunk = self._chunk
-        chunk.append(self._pack_message_head(
-            _MESSAGE, _MESSAGE_FIXED_SIZE + len(data), channel_id, sequence, log_time_ns,
-            log_time_ns if publish_time_ns is None else publish_time_ns))
-        chunk.append(data)
-        self._chunk_length = offset + _MESSAGE_HEAD_SIZE + len(data)
-        if self._chunk_length > self._chunk_size:
-            self._finish_chunk()
+        return offset
 
     def _add_to_chunk(self, packed: bytes) -> None:
         """Add a Schema or Channel record to the open chunk, and close it when it is full."""
-        self._chunk.append(packed)
+        self._chunk += packed
         self._chunk_length += len(packed)
         if self._chunk_length > self._chunk_size:
             self._finish_chunk()
@@ -187,7 +271,7 @@ class McapWriter:
         for channel_id, entries in self._chunk_entries.items():
             counts[channel_id] = counts.get(channel_id, 0) + len(entries) // 2
         statistics.chunk_count += 1
-        records = b''.join(self._chunk)
+        records = self._chunk
         head = pack_chunk_head(message_start_time=self._chunk_start_time,
                                message_end_time=self._chunk_end_time,
                                uncompressed_size=len(records),
@@ -211,7 +295,7 @@ class McapWriter:
             chunk_start_offset=chunk_start, chunk_length=chunk_length,
             message_index_offsets=offsets, message_index_length=position - index_start,
             compression='', compressed_size=len(records), uncompressed_size=len(records)))
-        self._chunk = []
+        self._chunk = bytearray()
         self._chunk_length = 0
         self._chunk_messages = 0
         self._chunk_start_time = self._chunk_end_time = 0
