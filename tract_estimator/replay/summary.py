@@ -21,7 +21,7 @@ import math
 from array import array
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 
@@ -64,11 +64,67 @@ TRUTH_MATCH_TOLERANCE_NS = 10_000_000
 
 
 _KIND_ORDER = {kind: index for index, kind in enumerate(EventKind)}
-# The kinds as constants of the compiled module (EventKind's members are attributes of a
-# class of plain Python, looked up at each use otherwise).
+# Enum members as constants of the compiled module (the members are attributes of classes of
+# plain Python, looked up at each use otherwise).
 _OVER_LIMIT: Final = EventKind.OVER_LIMIT
 _WHEELSPIN: Final = EventKind.WHEELSPIN
 _FRICTION_DROP: Final = EventKind.FRICTION_DROP
+_OK: Final = Status.OK
+_PEAK: Final = FrictionSource.PEAK
+
+_BLOCK: Final = 1024
+"""Numbers a :class:`_Column` holds as objects before it stores them."""
+
+
+class _Column:
+    """Numbers stored as C values in an ``array``, taken in a block at a time.
+
+    One ``array.extend`` per block instead of one ``array`` method call per number (a generic
+    call from compiled code); at most a block of numbers is held as objects. ``wider``: the
+    type code to widen the array to when a number does not fit its own ('' to raise
+    OverflowError); the numbers stay the same.
+    """
+
+    __slots__ = ('_pending', '_values', '_wider')
+
+    def __init__(self, typecode: str, *, wider: str = '') -> None:
+        self._values: array[Any] = array(typecode)
+        self._wider = wider
+        self._pending: list[object] = []
+
+    def add(self, value: object) -> None:
+        """Take one number."""
+        pending = self._pending
+        pending.append(value)
+        if len(pending) >= _BLOCK:
+            self._store()
+
+    def add_all(self, values: Sequence[object]) -> None:
+        """Take several numbers, in order."""
+        pending = self._pending
+        pending.extend(values)
+        if len(pending) >= _BLOCK:
+            self._store()
+
+    def _store(self) -> None:
+        values = self._values
+        size = len(values)
+        try:
+            values.extend(self._pending)
+        except OverflowError:
+            if not self._wider:
+                raise
+            del values[size:]
+            values = self._values = array(self._wider, values)
+            self._wider = ''
+            values.extend(self._pending)
+        self._pending.clear()
+
+    def values(self) -> array[Any]:
+        """Every number taken, in order."""
+        if self._pending:
+            self._store()
+        return self._values
 
 
 class _Episode:
@@ -154,10 +210,12 @@ class SummaryAccumulator:
         self._last_log_ns: int | None = None
         self._status_counts = dict.fromkeys(Status, 0)
         self._outputs = 0
-        self._previous: tuple[int, bool, bool, bool] | None = None
-        """Stamp of the previous output; whether it was OK beyond the limit, cap active, OK
+        self._previous_stamp_ns = 0
+        """Stamp of the previous output (with ``_outputs`` > 0)."""
+        self._previous_over = self._previous_active = self._previous_spinning = False
+        """Whether the previous output was OK beyond the limit, had the cap active, was OK
         with slip above the threshold."""
-        self._gaps_ns = array('i')
+        self._gaps_ns = _Column('i', wider='q')
         """Stamp gaps [ns]; 32 bits while they fit (4 bytes per output at any usual rate)."""
         # The integer 0 until a duration is added, as the interpreter leaves it (compiled, a
         # plain float would start as 0.0): a bag never over the limit reports 0, as
@@ -173,12 +231,13 @@ class SummaryAccumulator:
         self._open: dict[EventKind, _Episode] = {}
         self._closed = _Closed()
         self._identification: _Identification | None = None
-        self._friction = (prior_friction_coefficient, FrictionSource.PRIOR)
+        self._friction = prior_friction_coefficient
+        self._friction_source = FrictionSource.PRIOR
         """The previous output's friction estimate and source."""
-        self._truth_stamps = array('q')
-        self._truth_loads = array('d')
-        self._ok_stamps = array('q')
-        self._ok_loads = array('d')
+        self._truth_stamps = _Column('q')
+        self._truth_loads = _Column('d')
+        self._ok_stamps = _Column('q')
+        self._ok_loads = _Column('d')
 
     @classmethod
     def for_params(cls, params: TractionParams, *, compare_truth: bool,
@@ -201,18 +260,15 @@ class SummaryAccumulator:
     def add_output(self, record: OutputRecord) -> None:
         """Take one output into the totals."""
         stamp = record.stamp_ns
-        if self._previous is not None:
-            earlier, over, active, spinning = self._previous
-            try:
-                self._gaps_ns.append(stamp - earlier)
-            except OverflowError:  # a gap beyond +-2.1 s: widen to 64 bits, once
-                self._gaps_ns = array('q', self._gaps_ns)
-                self._gaps_ns.append(stamp - earlier)
-            self._weigh((stamp - earlier) * 1e-9, over, active, spinning)
+        if self._outputs:
+            earlier = self._previous_stamp_ns
+            self._gaps_ns.add(stamp - earlier)
+            self._weigh((stamp - earlier) * 1e-9, self._previous_over, self._previous_active,
+                        self._previous_spinning)
         self._outputs += 1
         self._status_counts[record.status] += 1
         margin = record.margin
-        ok = record.status == Status.OK
+        ok = record.status == _OK
         spinning = False
         if ok:
             if self._min_margin is None or margin < self._min_margin:
@@ -228,13 +284,16 @@ class SummaryAccumulator:
             self._episode(_WHEELSPIN, spinning, record, slip)
             self._episode(_FRICTION_DROP, friction < self._drop_below, record, slip)
             if self._compare_truth:
-                self._ok_stamps.append(stamp)
-                self._ok_loads.extend(record.wheel_loads_n)
+                self._ok_stamps.add(stamp)
+                self._ok_loads.add_all(record.wheel_loads_n)
         else:
             for kind in tuple(self._open):
                 self._closed.events.append((kind, self._open.pop(kind), stamp))
         self._identify(record)
-        self._previous = (stamp, ok and margin < 0.0, record.cap_active, spinning)
+        self._previous_stamp_ns = stamp
+        self._previous_over = ok and margin < 0.0
+        self._previous_active = record.cap_active
+        self._previous_spinning = spinning
 
     def _episode(self, kind: EventKind, inside: bool, record: OutputRecord,
                  slip: float) -> None:
@@ -250,18 +309,19 @@ class SummaryAccumulator:
     def _identify(self, record: OutputRecord) -> None:
         source = record.friction_source
         current = self._identification
-        if source is FrictionSource.PEAK:
+        if source is _PEAK:
             if current is None:
-                previous, previous_source = self._friction
                 current = self._identification = _Identification(
                     start_ns=record.stamp_ns, coefficient=0.0, std=0.0,
-                    previous_coefficient=previous, previous_source=previous_source)
+                    previous_coefficient=self._friction,
+                    previous_source=self._friction_source)
             current.coefficient, current.std = (record.friction_coefficient,
                                                 record.friction_std)
         elif current is not None:
             self._closed.identifications.append(current)
             self._identification = None
-        self._friction = (record.friction_coefficient, source)
+        self._friction = record.friction_coefficient
+        self._friction_source = source
 
     def _weigh(self, duration_s: float, over: bool, active: bool, spinning: bool) -> None:
         if over:
@@ -271,19 +331,22 @@ class SummaryAccumulator:
         if spinning:
             self._slip_s += duration_s
 
-    def add_truth_loads(self, stamp_ns: int, loads_n: tuple[float, float, float, float]) -> None:
-        """Keep a ``truth/wheel_loads`` sample for the comparison."""
-        self._truth_stamps.append(stamp_ns)
-        self._truth_loads.extend(loads_n)
+    def add_truth_loads(self, stamp_ns: int, loads_n: Sequence[float]) -> None:
+        """Keep a ``truth/wheel_loads`` sample for the comparison: its four loads [N]."""
+        if len(loads_n) != len(WHEEL_NAMES):
+            raise ValueError(f'{len(loads_n)} truth loads for {len(WHEEL_NAMES)} wheels')
+        self._truth_stamps.add(stamp_ns)
+        self._truth_loads.add_all(loads_n)
 
     def _load_errors(self) -> tuple[int, tuple[WheelLoadError, ...]]:
         """Nearest truth sample within the tolerance per OK output."""
-        if not self._truth_stamps or not self._ok_stamps:
+        truth_stamps_ns, ok_stamps_ns = self._truth_stamps.values(), self._ok_stamps.values()
+        if not truth_stamps_ns or not ok_stamps_ns:
             return 0, ()
-        order = np.argsort(np.frombuffer(self._truth_stamps, dtype=np.int64), kind='stable')
-        truth_stamps = np.frombuffer(self._truth_stamps, dtype=np.int64)[order]
-        truth_loads = np.frombuffer(self._truth_loads).reshape(-1, 4)[order]
-        stamps = np.frombuffer(self._ok_stamps, dtype=np.int64)
+        order = np.argsort(np.frombuffer(truth_stamps_ns, dtype=np.int64), kind='stable')
+        truth_stamps = np.frombuffer(truth_stamps_ns, dtype=np.int64)[order]
+        truth_loads = np.frombuffer(self._truth_loads.values()).reshape(-1, 4)[order]
+        stamps = np.frombuffer(ok_stamps_ns, dtype=np.int64)
         position = np.searchsorted(truth_stamps, stamps, side='left')
         count = truth_stamps.size
         left = np.clip(position - 1, 0, count - 1)
@@ -297,7 +360,7 @@ class SummaryAccumulator:
         if not matched.any():
             return 0, ()
         best = np.where(use_right, right, left)[matched]
-        estimates = np.frombuffer(self._ok_loads).reshape(-1, 4)[matched]
+        estimates = np.frombuffer(self._ok_loads.values()).reshape(-1, 4)[matched]
         truths = truth_loads[best]
         errors = []
         pairs = int(matched.sum())
@@ -313,9 +376,10 @@ class SummaryAccumulator:
 
     def _median_gap_s(self) -> float:
         """The median stamp gap [s]: the weight of the last output (0 with one output)."""
-        if not self._gaps_ns:
+        gaps = self._gaps_ns.values()
+        if not gaps:
             return 0.0
-        ordered = np.frombuffer(self._gaps_ns, dtype=np.dtype(f'i{self._gaps_ns.itemsize}'))
+        ordered = np.frombuffer(gaps, dtype=np.dtype(f'i{gaps.itemsize}'))
         ordered.sort()  # in place: no second copy of the gaps at the peak
         middle = ordered.size // 2
         if ordered.size % 2:
@@ -324,7 +388,7 @@ class SummaryAccumulator:
 
     def _events(self, last_s: float) -> tuple[ReplayEvent, ...]:
         first = self._first_stamp_ns or 0
-        last_stamp = self._previous[0] if self._previous is not None else first
+        last_stamp = self._previous_stamp_ns if self._outputs else first
         pending = [*self._closed.events, *((kind, episode, None)
                                            for kind, episode in self._open.items())]
         pending.sort(key=lambda item: (item[1].start_ns, _KIND_ORDER[item[0]]))
@@ -361,13 +425,12 @@ class SummaryAccumulator:
         """The summary of everything taken in."""
         over, active, spinning = self._over_s, self._active_s, self._slip_s
         last = self._median_gap_s()
-        if self._previous is not None:
-            _, last_over, last_active, last_spinning = self._previous
-            if last_over:
+        if self._outputs:
+            if self._previous_over:
                 over += last
-            if last_active:
+            if self._previous_active:
                 active += last
-            if last_spinning:
+            if self._previous_spinning:
                 spinning += last
         first = self._first_stamp_ns or 0
         min_time = None
