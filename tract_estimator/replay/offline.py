@@ -28,7 +28,15 @@ from pathlib import Path
 from typing import Final
 
 from tract_estimator.bag.errors import BagError
-from tract_estimator.bag.mcap_bag import BagChannel, BagMessage, BagReader, BagWriter, OfferedQos
+from tract_estimator.bag.mcap_bag import (
+    BagChannel,
+    BagMessage,
+    BagReader,
+    BagWriter,
+    OfferedQos,
+    RecordBatch,
+)
+from tract_estimator.bag.mcap_format import message_channel_id, message_data, message_log_time
 from tract_estimator.bag.output import OutputSet, check_output
 from tract_estimator.compiled import register_pickling
 from tract_estimator.config.inputs import InputsConfig
@@ -120,29 +128,30 @@ class BagCopier:
         """Each message, once it is copied; stops early when ``should_stop`` returns True."""
         total = self._reader.message_count or 0
         writer = self._writer
-        # The writer's channel id per channel object (-1: a replaced topic). The reader hands out
-        # one BagChannel per channel and keeps it for as long as it is open, so its identity is
-        # a far cheaper key per message than its five fields, the schema bytes among them.
-        targets: dict[int, int] = {}
+        # The writer's channel id per channel of each file of the bag (-1: a replaced topic).
+        targets: dict[int, dict[int, int]] = {}
         index = 0
-        for batch in self._reader.message_batches():
-            for message in batch:
+        for batch in self._reader.record_batches():
+            records = batch.records
+            file_targets = targets.get(batch.file)
+            if file_targets is None:
+                file_targets = targets[batch.file] = {}
+            for position in batch.positions:
                 if should_stop is not None and should_stop():
                     self.interrupted = True
                     return
                 if progress is not None and total and index % PROGRESS_EVERY == 0:
                     progress(index / total)
                 index += 1
-                channel = message.channel
-                channel_id = targets.get(id(channel))
-                if channel_id is None:
-                    channel_id = targets[id(channel)] = self.target(channel)
-                if channel_id < 0:
+                channel_id = message_channel_id(records, position)
+                target = file_targets.get(channel_id)
+                if target is None:
+                    target = file_targets[channel_id] = self.target(batch.channel(channel_id))
+                if target < 0:
                     continue
-                writer.write(channel_id, message.log_time_ns, message.data,
-                             publish_time_ns=message.publish_time_ns)
+                writer.copy_record(target, records, position)
                 self.copied += 1
-                yield message
+                yield batch.message(position)
 
     def target(self, channel: BagChannel) -> int:
         """The writer's id of ``channel`` (added now if it is new), -1 for a replaced topic."""
@@ -242,45 +251,49 @@ def _replay_messages(reader: BagReader, writer: BagWriter | None, bag: Path,
     index = 0
     copied = 0
     interrupted = False
-    # Per channel object (the reader hands out one per channel and keeps it while it is open,
-    # so its identity is a far cheaper key than its fields): the writer's id of its copy (-1: a
-    # replaced topic; 0 for any other without a writer), the input it carries (None if none),
-    # the codec of its fixed layout (None if not ours), whether it is a truth topic.
-    routes: dict[int, tuple[int, InputName | None, LayoutCodec | None, bool]] = {}
-    for batch in reader.message_batches():
-        for message in batch:
+    # Per channel id of each file of the bag: the writer's id of its copy (-1: a replaced
+    # topic; 0 for any other without a writer), the input it carries (None if none), the codec
+    # of its fixed layout (None if not ours), the truth it carries (None if none).
+    routes: dict[int, dict[int, tuple[int, InputName | None, LayoutCodec | None, str | None]]]
+    routes = {}
+    for batch in reader.record_batches():
+        records = batch.records
+        file_routes = routes.get(batch.file)
+        if file_routes is None:
+            file_routes = routes[batch.file] = {}
+        for position in batch.positions:
             if should_stop is not None and should_stop():
                 interrupted = True
                 break
             if progress is not None and total and index % PROGRESS_EVERY == 0:
                 progress(index / total)
             index += 1
-            channel = message.channel
-            route = routes.get(id(channel))
+            channel_id = message_channel_id(records, position)
+            route = file_routes.get(channel_id)
             if route is None:
+                channel = batch.channel(channel_id)
                 layout = layouts.get(channel.key)
                 if copier is not None:
                     target = copier.target(channel)
                 else:
                     target = -1 if channel.topic in replaced else 0
-                route = routes[id(channel)] = (
+                route = file_routes[channel_id] = (
                     target, inputs.get(channel.topic),
-                    None if layout is None else codec(layout),
-                    channel.topic in truth.relative)
-            target, name, layout_codec, is_truth = route
+                    None if layout is None else codec(layout), truth.relative.get(channel.topic))
+            target, name, layout_codec, truth_name = route
             if target < 0:
                 continue
-            log_time = message.log_time_ns
             if writer is not None:
-                writer.write(target, log_time, message.data,
-                             publish_time_ns=message.publish_time_ns)
+                writer.copy_record(target, records, position)
             copied += 1
             if name is not None:
+                log_time = message_log_time(records, position)
                 decoded = None if layout_codec is None else input_from_codec(
-                    name, layout_codec, message.data, log_time)
+                    name, layout_codec, message_data(records, position), log_time)
                 if decoded is None:
+                    message = batch.message(position)
                     decoded = to_input(name, reader.decode(message), log_time,
-                                       topic=channel.topic, adapters=adapters)
+                                       topic=message.channel.topic, adapters=adapters)
                 summary.add_input(decoded)
                 if log is not None:
                     log.add_input(decoded)
@@ -289,14 +302,13 @@ def _replay_messages(reader: BagReader, writer: BagWriter | None, bag: Path,
                     continue
                 record = output.record
                 if writer is not None:
-                    encoded = encoder.encode(record, decoded.frame_id)
-                    for number in range(len(encoded_ids)):
-                        writer.write(encoded_ids[number], log_time, encoded[number])
+                    writer.write_messages(encoded_ids, log_time,
+                                          encoder.encode(record, decoded.frame_id))
                 summary.add_output(record)
                 if log is not None:
                     log.add_output(log_time, record)
-            elif is_truth:
-                truth.take(message, layout_codec, summary, log)
+            elif truth_name is not None:
+                truth.take_record(truth_name, batch, position, layout_codec, summary, log)
         if interrupted:
             break
     summary.copied_messages = copied
@@ -329,20 +341,43 @@ class TruthReader:
         With ``layout_codec`` (its channel's fixed layout), straight from its CDR bytes.
         """
         relative = self.relative[message.channel.topic]
-        stamp, values = self._decode(message, layout_codec, relative)
-        if relative == 'truth/wheel_loads':
-            summary.add_truth_loads(stamp, (float(values[0]), float(values[1]),
-                                            float(values[2]), float(values[3])))
-        if log is not None:
-            log.add_truth(relative, message.log_time_ns, stamp, values)
+        decoded = None if layout_codec is None else _fixed(
+            layout_codec, message.data, message.log_time_ns)
+        if decoded is None:
+            self._add(relative, message.log_time_ns, self._decode(message, relative), summary,
+                      log, fixed=False)
+        else:
+            self._add(relative, message.log_time_ns, decoded, summary, log, fixed=True)
 
-    def _decode(self, message: BagMessage, layout_codec: LayoutCodec | None,
-                relative: str) -> tuple[int, tuple[Value, ...]]:
-        if layout_codec is not None:
-            decoded = layout_codec.decode_fields(message.data)
-            if decoded is not None:
-                stamp_ns, _, values = decoded
-                return stamp_ns or message.log_time_ns, values
+    def take_record(self, relative: str, batch: RecordBatch, position: int,
+                    layout_codec: LayoutCodec | None, summary: SummaryAccumulator,
+                    log: ReplayLog | None) -> None:
+        """:meth:`take` of the message at ``position`` of ``batch``, on truth ``relative``."""
+        records = batch.records
+        log_time = message_log_time(records, position)
+        # Only the loads (and a log) take the values; any other truth is only checked.
+        decoded = None if layout_codec is None else _fixed(
+            layout_codec, message_data(records, position), log_time,
+            values=log is not None or relative == 'truth/wheel_loads')
+        if decoded is None:
+            self._add(relative, log_time, self._decode(batch.message(position), relative),
+                      summary, log, fixed=False)
+        else:
+            self._add(relative, log_time, decoded, summary, log, fixed=True)
+
+    @staticmethod
+    def _add(relative: str, log_time_ns: int, decoded: tuple[int, tuple[Value, ...]],
+             summary: SummaryAccumulator, log: ReplayLog | None, *, fixed: bool) -> None:
+        """Record decoded truth; ``fixed``: decoded from our layout (its loads are floats)."""
+        stamp, values = decoded
+        if relative == 'truth/wheel_loads':
+            summary.add_truth_loads(stamp, values if fixed else (
+                float(values[0]), float(values[1]), float(values[2]), float(values[3])))
+        if log is not None:
+            log.add_truth(relative, log_time_ns, stamp, values)
+
+    def _decode(self, message: BagMessage, relative: str) -> tuple[int, tuple[Value, ...]]:
+        """Decode a truth message with its schema (``mcap_ros2``)."""
         channel: BagChannel = message.channel
         try:
             decoded_message = self._reader.decode(message)
@@ -352,6 +387,19 @@ class TruthReader:
             raise BagError(f'{self._source}: truth topic {channel.topic} does not have the '
                            f'fields of its type: {err}') from err
         return stamp, values
+
+
+def _fixed(layout_codec: LayoutCodec, data: bytes, log_time_ns: int, *,
+           values: bool = True) -> tuple[int, tuple[Value, ...]] | None:
+    """Stamp (the log time for a zero stamp) and values of a fixed-layout message, or None.
+
+    ``values`` False: the message checked alike, its values left unread (``()``).
+    """
+    decoded = layout_codec.decode_fields(data, values=values)
+    if decoded is None:
+        return None
+    stamp_ns, _, read = decoded
+    return stamp_ns or log_time_ns, read
 
 
 OUTPUTS_TYPES: Final = {output.topic: output.type_name for output in OUTPUTS}
