@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
 from tract_estimator.core.friction import FrictionSource
-from tract_estimator.messages.cdr import decode, encode
+from tract_estimator.messages.cdr import ENCAPSULATION_LE, decode, encode
 from tract_estimator.messages.layouts import LAYOUTS, Primitive, layout_of
 from tract_estimator.messages.outputs import (
     OUTPUTS,
@@ -18,7 +19,7 @@ from tract_estimator.messages.outputs import (
     OutputEncoder,
     OutputTopic,
     _agrees,
-    direct_values,
+    direct_message,
     encode_outputs,
     message_columns,
     record_from_values,
@@ -105,14 +106,23 @@ def test_encoder_writes_each_topics_values(loads: tuple[float, float, float, flo
                                            scalars: list[float], status: Status, active: bool,
                                            source: FrictionSource, stamp: int,
                                            frames: list[str]) -> None:
-    """OutputEncoder (all topics, or one) gives encode() of each topic's values(), per frame."""
+    """OutputEncoder (all topics, or one) gives encode() of each topic's values(), per frame.
+
+    Also for topics without a written-out message function (the table's getters).
+    """
     record = _record(loads, slip, scalars, status, active, source, stamp)
-    encoder = OutputEncoder()
+    renamed = [dataclasses.replace(output, topic=f'renamed_{output.topic}')
+               for output in OUTPUTS]
+    assert all(direct_message(output) is None for output in renamed)
+    encoder, by_table = OutputEncoder(), OutputEncoder(renamed)
     for frame in frames:
         expected = [encode(output.layout, stamp, frame, output.values(record))
                     for output in OUTPUTS]
         assert encoder.encode(record, frame) == expected
         assert [encoder.encode_one(index, record, frame)
+                for index in range(len(OUTPUTS))] == expected
+        assert by_table.encode(record, frame) == expected
+        assert [by_table.encode_one(index, record, frame)
                 for index in range(len(OUTPUTS))] == expected
 
 
@@ -142,13 +152,27 @@ def test_record_survives_cdr(loads: tuple[float, float, float, float],
 
 
 @pytest.mark.parametrize('output', OUTPUTS, ids=[output.topic for output in OUTPUTS])
-def test_every_topic_has_written_out_values_that_agree(output: OutputTopic) -> None:
-    """The encoder's fast values function of each topic is there and gives the table's values."""
-    assert direct_values(output) is not None
+def test_every_topic_has_a_written_out_message_that_agrees(output: OutputTopic) -> None:
+    """The encoder's fast message function of each topic is there and gives the table's bytes."""
+    assert direct_message(output) is not None
 
 
-def test_written_out_values_that_disagree_are_not_used() -> None:
-    """A values function that swaps two fields, or lacks one, does not pass the probe."""
-    assert not _agrees(lambda record: (record.cap_active, record.torque_cap_nm), TORQUE_CAP)
-    assert not _agrees(lambda record: (record.torque_cap_nm,), TORQUE_CAP)
-    assert _agrees(lambda record: (record.torque_cap_nm, record.cap_active), TORQUE_CAP)
+def test_written_out_messages_that_disagree_are_not_used() -> None:
+    """A message function that swaps two fields, or lacks one, does not pass the probe."""
+    def swapped(pack: Callable[..., bytes], sec: int, nanosec: int, size: int, frame: bytes,
+                record: OutputRecord) -> bytes:
+        return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.cap_active,
+                    record.torque_cap_nm)
+
+    def short(pack: Callable[..., bytes], sec: int, nanosec: int, size: int, frame: bytes,
+              record: OutputRecord) -> bytes:
+        return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.torque_cap_nm)
+
+    def right(pack: Callable[..., bytes], sec: int, nanosec: int, size: int, frame: bytes,
+              record: OutputRecord) -> bytes:
+        return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.torque_cap_nm,
+                    record.cap_active)
+
+    assert not _agrees(swapped, TORQUE_CAP)
+    assert not _agrees(short, TORQUE_CAP)
+    assert _agrees(right, TORQUE_CAP)

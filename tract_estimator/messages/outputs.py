@@ -7,8 +7,8 @@ used by offline replay, the simulator's and the prototype's bags), the record ba
 node's messages (:func:`record_from_values`), the node's rclpy messages
 (:mod:`tract_estimator.ros.conversions`), the CSV columns and the plots
 (:mod:`tract_estimator.replay.tables`). A new output field is one line here (and one in the
-``.msg`` file and :mod:`tract_estimator.messages.layouts`); the topic's written-out values
-function (``_DIRECT_VALUES``, what the encoder uses per record) must then follow, or the
+``.msg`` file and :mod:`tract_estimator.messages.layouts`); the topic's written-out message
+function (``_DIRECT_MESSAGES``, what the encoder uses per record) must then follow, or the
 encoder falls back to the table's getters (``tests/messages/test_outputs.py`` fails until it
 does).
 """
@@ -16,6 +16,7 @@ does).
 from __future__ import annotations
 
 import operator
+import struct
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
@@ -204,35 +205,54 @@ def _parts(output: OutputTopic) -> tuple[_Part, ...]:
     return tuple(parts)
 
 
-def _torque_cap_values(record: OutputRecord) -> tuple[Value, ...]:
-    return (record.torque_cap_nm, record.cap_active)
+_MAX_STAMP_NS: Final = MAX_STAMP_NS
+_NS_PER_S: Final = NS_PER_S
+# (Constants of the compiled module: messages.stamps is plain Python, whose names the compiled
+# code would look up per record.)
+_Pack = Callable[..., bytes]
+_Message = Callable[[_Pack, int, int, int, bytes, OutputRecord], bytes]
+"""A topic's whole message: ``(pack, sec, nanosec, frame id size, frame id bytes, record)``,
+with ``pack`` the message struct's packer for that frame id."""
 
 
-def _traction_state_values(record: OutputRecord) -> tuple[Value, ...]:
+def _torque_cap_message(pack: _Pack, sec: int, nanosec: int, size: int, frame: bytes,
+                        record: OutputRecord) -> bytes:
+    return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.torque_cap_nm,
+                record.cap_active)
+
+
+def _traction_state_message(pack: _Pack, sec: int, nanosec: int, size: int, frame: bytes,
+                            record: OutputRecord) -> bytes:
     slip = record.slip_ratio
-    return (record.drive_force_n, record.traction_limit_n, record.margin, record.speed_mps,
-            record.accel_mps2, record.friction_coefficient, slip[0], slip[1], slip[2], slip[3],
-            record.status)
+    return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.drive_force_n,
+                record.traction_limit_n, record.margin, record.speed_mps, record.accel_mps2,
+                record.friction_coefficient, slip[0], slip[1], slip[2], slip[3], record.status)
 
 
-def _wheel_loads_values(record: OutputRecord) -> tuple[Value, ...]:
-    return record.wheel_loads_n
+def _wheel_loads_message(pack: _Pack, sec: int, nanosec: int, size: int, frame: bytes,
+                         record: OutputRecord) -> bytes:
+    loads = record.wheel_loads_n
+    return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, loads[0], loads[1], loads[2],
+                loads[3])
 
 
-def _friction_estimate_values(record: OutputRecord) -> tuple[Value, ...]:
-    return (record.friction_coefficient, record.friction_std, record.friction_lower_bound,
-            record.friction_utilization, record.friction_source)
+def _friction_estimate_message(pack: _Pack, sec: int, nanosec: int, size: int, frame: bytes,
+                               record: OutputRecord) -> bytes:
+    return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.friction_coefficient,
+                record.friction_std, record.friction_lower_bound, record.friction_utilization,
+                record.friction_source)
 
 
-_DIRECT_VALUES: Final[dict[str, _Part]] = {
-    TORQUE_CAP.topic: _torque_cap_values,
-    TRACTION_STATE.topic: _traction_state_values,
-    WHEEL_LOADS.topic: _wheel_loads_values,
-    FRICTION_ESTIMATE.topic: _friction_estimate_values,
+_DIRECT_MESSAGES: Final[dict[str, _Message]] = {
+    TORQUE_CAP.topic: _torque_cap_message,
+    TRACTION_STATE.topic: _traction_state_message,
+    WHEEL_LOADS.topic: _wheel_loads_message,
+    FRICTION_ESTIMATE.topic: _friction_estimate_message,
 }
-"""Each topic's :meth:`OutputTopic.values` written out: attribute reads of the compiled record
-instead of ``attrgetter`` calls. Used only where they agree with the table on a probe record
-(:func:`_agrees`), so the table stays what says which field carries what."""
+"""Each topic's message written out: the record's attributes read and packed in one call,
+without a tuple of values and a call with ``*values``. Used only where they give the bytes of
+the table's values on a probe record (:func:`_agrees`), so the table stays what says which field
+carries what."""
 
 
 def _probe_record() -> OutputRecord:
@@ -247,36 +267,31 @@ def _probe_record() -> OutputRecord:
         friction_source=FrictionSource.LOWER_BOUND)
 
 
-def _agrees(values: _Part, output: OutputTopic) -> bool:
-    """Whether ``values`` gives ``output.values`` (the same objects' types and values)."""
+_PROBE_FRAME: Final = 'probe'
+
+
+def _agrees(message: _Message, output: OutputTopic) -> bool:
+    """Whether ``message`` gives the bytes of ``output``'s table values (on the probe record)."""
+    layout_codec = LayoutCodec(output.layout)
+    record = _probe_record()
+    packer, frame, size = layout_codec.message_packer(_PROBE_FRAME)
+    sec, nanosec = record.stamp_ns // _NS_PER_S, record.stamp_ns % _NS_PER_S
     try:
-        record = _probe_record()
-        expected, got = output.values(record), values(record)
-    except (AttributeError, IndexError, TypeError):
+        got = message(packer.pack, sec, nanosec, size, frame, record)
+    except (AttributeError, IndexError, TypeError, struct.error):
         return False
-    return [(type(value), value) for value in got] == [
-        (type(value), value) for value in expected]
+    return got == layout_codec.encode(record.stamp_ns, _PROBE_FRAME, output.values(record))
 
 
-def direct_values(output: OutputTopic) -> _Part | None:
-    """The written-out values function of ``output``, if there is one and it agrees."""
-    values = _DIRECT_VALUES.get(output.topic)
-    return values if values is not None and _agrees(values, output) else None
+def direct_message(output: OutputTopic) -> _Message | None:
+    """The written-out message function of ``output``, if there is one and it agrees."""
+    message = _DIRECT_MESSAGES.get(output.topic)
+    return message if message is not None and _agrees(message, output) else None
 
 
-def _direct_or_parts(output: OutputTopic) -> tuple[_Part, ...]:
-    direct = direct_values(output)
-    return (direct,) if direct is not None else _parts(output)
-
-
-_Pack = Callable[..., bytes]
-_FramePlan = tuple[tuple[_Pack, bytes, int, tuple[_Part, ...]], ...]
+_FramePlan = tuple[tuple[_Pack, bytes, int, _Message | None, tuple[_Part, ...]], ...]
 """Per topic: the whole-message ``struct`` packer for one frame id, the frame id's bytes,
-their size with the NUL, and the topic's getters."""
-_MAX_STAMP_NS: Final = MAX_STAMP_NS
-_NS_PER_S: Final = NS_PER_S
-# (Constants of the compiled module: messages.stamps is plain Python, whose names the compiled
-# code would look up per record.)
+their size with the NUL, and the topic's written-out message function, or else its getters."""
 _FRAME_CACHE_SIZE: Final = 64
 """Frame ids an :class:`OutputEncoder` keeps plans for (as the codecs' struct caches)."""
 
@@ -288,8 +303,8 @@ class OutputEncoder:
     :meth:`OutputTopic.values` (``tests/messages/test_outputs.py``), with the getters and
     structs precompiled: what the node, offline replay and :func:`encode_outputs` use per
     record. The stamp is split (and checked) once per record, the structs of all topics are
-    found with one lookup of the frame id, and each topic's values come from its written-out
-    function (:func:`direct_values`) where it agrees with the table.
+    found with one lookup of the frame id, and each topic's message comes from its written-out
+    function (:func:`direct_message`) where it agrees with the table.
 
     Args:
         outputs: The topics, in publishing order.
@@ -299,7 +314,7 @@ class OutputEncoder:
             node, which publishes what the stamp of its input makes of it.
     """
 
-    __slots__ = ('_check_stamps', '_codecs', '_frames', '_parts', 'outputs')
+    __slots__ = ('_check_stamps', '_codecs', '_frames', '_messages', '_parts', 'outputs')
 
     def __init__(self, outputs: Sequence[OutputTopic] = OUTPUTS, *,
                  check_stamps: bool = True) -> None:
@@ -307,7 +322,8 @@ class OutputEncoder:
         self.outputs = tuple(outputs)
         self._check_stamps = check_stamps
         self._codecs = tuple(LayoutCodec(output.layout) for output in self.outputs)
-        self._parts = tuple(_direct_or_parts(output) for output in self.outputs)
+        self._messages = tuple(direct_message(output) for output in self.outputs)
+        self._parts = tuple(_parts(output) for output in self.outputs)
         self._frames: dict[str, _FramePlan] = {}
 
     def _plan(self, frame_id: str) -> _FramePlan:
@@ -317,9 +333,10 @@ class OutputEncoder:
             if len(self._frames) >= _FRAME_CACHE_SIZE:
                 self._frames.clear()
             entries = []
-            for codec, parts in zip(self._codecs, self._parts, strict=True):
+            for codec, message, parts in zip(self._codecs, self._messages, self._parts,
+                                             strict=True):
                 packer, encoded, size = codec.message_packer(frame_id)
-                entries.append((packer.pack, encoded, size, parts))
+                entries.append((packer.pack, encoded, size, message, parts))
             plan = self._frames[frame_id] = tuple(entries)
         return plan
 
@@ -351,12 +368,15 @@ class OutputEncoder:
         return stamp // _NS_PER_S, stamp % _NS_PER_S  # divmod's, in compiled code
 
 
-def _pack_entry(entry: tuple[_Pack, bytes, int, tuple[_Part, ...]], sec: int, nanosec: int,
-                record: OutputRecord) -> bytes:
-    """One topic's message from its plan entry (packer, frame id, size, getters)."""
-    pack, frame, size, parts = entry
-    if len(parts) == 1:
-        return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, *parts[0](record))
+def _pack_entry(entry: tuple[_Pack, bytes, int, _Message | None, tuple[_Part, ...]],
+                sec: int, nanosec: int, record: OutputRecord) -> bytes:
+    """One topic's message from its plan entry.
+
+    The entry: packer, frame id, its size, and the written-out function or else the getters.
+    """
+    pack, frame, size, message, parts = entry
+    if message is not None:
+        return message(pack, sec, nanosec, size, frame, record)
     values: list[Value] = []
     for part in parts:
         values.extend(part(record))
