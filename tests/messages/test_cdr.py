@@ -198,3 +198,18 @@ def test_decode_fields_without_values_checks_alike(case: tuple[str, bytes, objec
     assert (full is None) == (checked is None)
     if full is not None and checked is not None:
         assert checked == (full[0], full[1], ())
+
+
+@given(case=st.sampled_from(CASES), before=st.binary(max_size=9), after=st.binary(max_size=9),
+       cut=st.integers(0, 5))
+def test_decode_fields_reads_a_message_where_it_lies(case: tuple[str, bytes, object],
+                                                     before: bytes, after: bytes,
+                                                     cut: int) -> None:
+    """start/end: a message inside a larger buffer decodes as the message on its own."""
+    type_name, data, _ = case
+    message = data[:len(data) - cut]
+    buffer = before + message + after
+    alone = LayoutCodec(LAYOUTS[type_name]).decode_fields(message)
+    inside = LayoutCodec(LAYOUTS[type_name]).decode_fields(
+        buffer, start=len(before), end=len(before) + len(message))
+    assert inside == alone

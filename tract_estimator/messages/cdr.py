@@ -158,6 +158,12 @@ class LayoutCodec:
         where it ends."""
         self._last_frame: tuple[bytes, str] = (b'', '')
         """The frame id of the last message decoded, as bytes and as text."""
+        self._last_size = -1
+        """The frame id size of the last message decoded (its body's entry below, kept apart:
+        no dictionary lookup while the frame id keeps its length)."""
+        self._last_unpack: Callable[[bytes, int], tuple[Value, ...]] = _HEAD.unpack_from
+        self._last_start = 0
+        self._last_exact = 0
 
     def encode(self, stamp_ns: int, frame_id: str, values: Sequence[Value], *,
                check_stamp: bool = True) -> bytes:
@@ -194,12 +200,14 @@ class LayoutCodec:
             entry = self._packers[frame_id] = (packer, encoded, len(encoded) + 1)
         return entry
 
-    def decode_fields(self, data: bytes, *, values: bool = True,
-                      ) -> tuple[int, str, tuple[Value, ...]] | None:
+    def decode_fields(self, data: bytes, *, values: bool = True, start: int = 0,
+                      end: int = -1) -> tuple[int, str, tuple[Value, ...]] | None:
         """Stamp [ns], frame id and flat field values of one message; None if not this layout.
 
-        ``values`` False checks the bytes alike and gives ``()`` for the values, unread (any
-        bytes of the right length are some values of the layout).
+        The message is ``data[start:end]`` (``end`` -1: to the end of ``data``), read where it
+        lies, so that a message inside a larger buffer (an MCAP chunk's records) is not copied
+        out first. ``values`` False checks the bytes alike and gives ``()`` for the values,
+        unread (any bytes of the right length are some values of the layout).
 
         Accepted: little-endian plain CDR (``00 01``) of exactly this layout, any content in
         the alignment padding, and after the last field up to three bytes that pad the message
@@ -210,41 +218,52 @@ class LayoutCodec:
         general decoder (and keep its behaviour and its error message). A NUL inside the frame
         id is kept (``mcap_ros2`` keeps it; rclpy cuts the frame id there).
         """
-        length = len(data)
-        if length < _HEAD_SIZE or data[0] != 0 or data[1] != 1 or data[2] != 0:
+        if end < 0:
+            end = len(data)
+        length = end - start
+        if (start < 0 or end > len(data) or length < _HEAD_SIZE or data[start] != 0
+                or data[start + 1] != 1 or data[start + 2] != 0):
             return None
         # The header's three uint32 read byte by byte (compiled: no struct call, no tuple),
         # what _HEAD.unpack_from gives; ``int32 sec`` is negative when its top bit is set.
-        sec, nanosec, size = _u32(data, 4), _u32(data, 8), _u32(data, 12)
+        sec = _u32(data, start + 4)
+        nanosec = _u32(data, start + 8)
+        size = _u32(data, start + 12)
         if sec >= _INT32_LIMIT or nanosec >= _NS_PER_S:
             return None
-        body = self._bodies.get(size)
-        if body is None:
-            if size < 1 or _HEAD_SIZE + size > length:
-                return None
-            if len(self._bodies) >= _CACHE_SIZE:
-                self._bodies.clear()
-            body_struct, start = _body_struct(self.layout, size)
-            body = self._bodies[size] = (body_struct.unpack_from, start,
-                                         start + body_struct.size)
-        unpack, start, exact = body
+        if size == self._last_size:
+            unpack, body_start, exact = self._last_unpack, self._last_start, self._last_exact
+        else:
+            body = self._bodies.get(size)
+            if body is None:
+                if size < 1 or _HEAD_SIZE + size > length:
+                    return None
+                if len(self._bodies) >= _CACHE_SIZE:
+                    self._bodies.clear()
+                body_struct, body_start = _body_struct(self.layout, size)
+                body = self._bodies[size] = (body_struct.unpack_from, body_start,
+                                             body_start + body_struct.size)
+            unpack, body_start, exact = body
+            self._last_size = size
+            self._last_unpack, self._last_start, self._last_exact = unpack, body_start, exact
         padding = length - exact
-        options = data[3]
+        options = data[start + 3]
         if not (padding == options if options else
                 padding == 0 or (0 < padding < 4 and length % 4 == 0)):
             return None
-        if data[start - 1] != 0:
+        if data[start + body_start - 1] != 0:
             return None
         known, frame_id = self._last_frame
-        if not _bytes_at(data, _HEAD_SIZE, known, size - 1):
+        if not _bytes_at(data, start + _HEAD_SIZE, known, size - 1):
             # Another frame id than the previous message's: decode it (once per change).
-            encoded = data[_HEAD_SIZE:start - 1]
+            encoded = data[start + _HEAD_SIZE:start + body_start - 1]
             try:
                 frame_id = encoded.decode('utf-8')
             except UnicodeDecodeError:
                 return None
             self._last_frame = (encoded, frame_id)
-        return _stamp_ns(sec, nanosec), frame_id, unpack(data, start) if values else ()
+        return (_stamp_ns(sec, nanosec), frame_id,
+                unpack(data, start + body_start) if values else ())
 
     def decode(self, data: bytes) -> tuple[DecodedHeader, tuple[Value, ...]] | None:
         """Header and flat field values of one message, or None (see :meth:`decode_fields`)."""
