@@ -212,6 +212,11 @@ def message_data(records: bytes, position: int) -> bytes:
     return records[position + _DATA_AT:record_end(records, position)]
 
 
+def message_data_span(records: bytes, position: int) -> tuple[int, int]:
+    """Where the data of the Message record at ``position`` lies in ``records``: start, end."""
+    return position + _DATA_AT, record_end(records, position)
+
+
 def pack_message_index(channel_id: int, entries: list[int]) -> bytes:
     """A MessageIndex record; ``entries`` is flat: log time, offset, log time, offset, ..."""
     # An array of uint64 (what struct.pack(f'<{n}Q', *entries) gives, without a tuple of n

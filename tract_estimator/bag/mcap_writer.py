@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from typing import IO, Final
+from typing import IO, Any, Final
 
 from tract_estimator.bag.mcap_format import (
     FOOTER_CONTENT,
@@ -70,8 +70,8 @@ _MESSAGE_PREFIX: Final = struct.Struct('<BQHI')
 """A Message record up to its times: opcode, length, channel id, sequence."""
 _MESSAGE_TIMES: Final = struct.Struct('<QQ')
 """A Message record's log and publish time."""
-_PREFIX_CACHE_SIZE: Final = 64
-"""Channel and length pairs whose packed prefix a writer keeps (``write_messages``)."""
+_MAX_CHANNEL_ID: Final = 0xFFFF
+"""Channel ids are ``uint16``."""
 
 
 class McapWriter:
@@ -99,16 +99,27 @@ class McapWriter:
         self._chunk_messages = 0
         self._chunk_start_time = 0
         self._chunk_end_time = 0
-        self._chunk_entries: dict[int, list[int]] = {}
-        """Channel id -> flat (log time, offset in the chunk) pairs of the open chunk."""
+        self._chunk_entries: dict[int, list[Any]] = {}
+        """Channel id -> flat (log time, offset in the chunk) pairs of the open chunk (integer
+        objects: a log time several messages share is made one once)."""
+        self._entries_by_id: list[list[Any] | None] = []
+        """The same lists by channel id (None: no message of the channel in the open chunk),
+        found by index per message instead of a dictionary lookup."""
+        self._run_records: bytes | None = None
+        self._run_start = 0
+        self._run_end = 0
+        """Records copied as they are and not yet added to the chunk: ``_run_records[
+        _run_start:_run_end]``, consecutive records of one buffer (added as one slice)."""
         self._schema_records: list[bytes] = []
         self._channel_records: list[bytes] = []
         self._chunk_indexes: list[ChunkIndex] = []
         self._attachment_indexes: list[bytes] = []
         self._metadata_indexes: list[bytes] = []
         self._pack_message_head = MESSAGE_HEAD.pack
-        self._prefixes: dict[int, bytes] = {}
-        """Packed :data:`_MESSAGE_PREFIX` (sequence 0) by ``data length << 16 | channel id``."""
+        self._prefix_sizes: list[int] = []
+        self._prefixes: list[bytes] = []
+        """By channel id: the data length of the channel's last record of
+        :meth:`write_messages`, and its packed :data:`_MESSAGE_PREFIX` (sequence 0)."""
         self.statistics = Statistics()
         """Counts and time range; the Statistics record of the summary. The message count is
         that of the messages written so far, the time range and the per-channel counts those of
@@ -141,7 +152,9 @@ class McapWriter:
     def write(self, channel_id: int, log_time_ns: int, data: bytes, *,
               publish_time_ns: int | None = None, sequence: int = 0) -> None:
         """Add a Message record; ``publish_time_ns`` defaults to the log time (as rosbag2)."""
-        offset = self._index(channel_id, log_time_ns)
+        offset = self._index(channel_id, log_time_ns, log_time_ns)
+        if self._run_records is not None:
+            self._add_run()
         chunk = self._chunk
         chunk += self._pack_message_head(
             _MESSAGE, _MESSAGE_FIXED_SIZE + len(data), channel_id, sequence, log_time_ns,
@@ -156,8 +169,8 @@ class McapWriter:
 
         What :meth:`write` adds for its data, log and publish time on ``channel_id`` with
         sequence 0, byte for byte: the record itself when it is on ``channel_id`` with
-        sequence 0 already (a copy of its bytes, no head packed), else its data with a new
-        head.
+        sequence 0 already (its bytes, no head packed; records copied one after the other
+        from one buffer are added together), else its data with a new head.
 
         Raises:
             McapFormatError: There is no whole Message record at ``position``.
@@ -176,8 +189,13 @@ class McapWriter:
             self.write(channel_id, log_time_ns, records[position + _MESSAGE_HEAD_SIZE:end],
                        publish_time_ns=message_publish_time(records, position))
             return
-        offset = self._index(channel_id, log_time_ns)
-        self._chunk += records[position:end]
+        offset = self._index(channel_id, log_time_ns, log_time_ns)
+        if records is self._run_records and position == self._run_end:
+            self._run_end = end
+        else:
+            if self._run_records is not None:
+                self._add_run()
+            self._run_records, self._run_start, self._run_end = records, position, end
         self._chunk_length = offset + end - position
         if self._chunk_length > self._chunk_size:
             self._finish_chunk()
@@ -189,22 +207,26 @@ class McapWriter:
         All at ``log_time_ns`` (the publish time too), sequence 0: what :meth:`write` adds
         for each in turn, byte for byte (a chunk may close between them), with the two times
         packed once and each record's opcode, length, channel id and sequence kept packed
-        per channel and length.
+        per channel.
         """
+        if len(messages) != len(channel_ids):
+            raise ValueError(f'{len(messages)} messages for {len(channel_ids)} channels')
         times = _MESSAGE_TIMES.pack(log_time_ns, log_time_ns)
-        prefixes = self._prefixes
+        log_time: Any = log_time_ns  # one integer object for every entry
+        sizes, prefixes = self._prefix_sizes, self._prefixes
         for number in range(len(channel_ids)):
             channel_id = channel_ids[number]
             data = messages[number]
             size = len(data)
-            key = size << 16 | channel_id
-            prefix = prefixes.get(key)
-            if prefix is None:
-                if len(prefixes) >= _PREFIX_CACHE_SIZE:
-                    prefixes.clear()
-                prefix = prefixes[key] = _MESSAGE_PREFIX.pack(
+            offset = self._index(channel_id, log_time_ns, log_time)
+            if sizes[channel_id] == size:  # _index made the lists long enough
+                prefix = prefixes[channel_id]
+            else:
+                prefix = prefixes[channel_id] = _MESSAGE_PREFIX.pack(
                     _MESSAGE, _MESSAGE_FIXED_SIZE + size, channel_id, 0)
-            offset = self._index(channel_id, log_time_ns)
+                sizes[channel_id] = size
+            if self._run_records is not None:
+                self._add_run()
             chunk = self._chunk
             chunk += prefix
             chunk += times
@@ -213,24 +235,45 @@ class McapWriter:
             if self._chunk_length > self._chunk_size:
                 self._finish_chunk()
 
-    def _index(self, channel_id: int, log_time_ns: int) -> int:
-        """Count a message of the open chunk and index it; its offset in the chunk."""
+    def _index(self, channel_id: int, log_time_ns: int, log_time: Any) -> int:
+        """Count a message of the open chunk and index it; its offset in the chunk.
+
+        ``log_time`` is ``log_time_ns`` as the entry keeps it (a caller with one object for
+        several messages passes that).
+        """
+        by_id = self._entries_by_id
+        entries = by_id[channel_id] if 0 <= channel_id < len(by_id) else None
+        if entries is None:
+            if not 0 <= channel_id <= _MAX_CHANNEL_ID:
+                raise McapFormatError(f'channel id {channel_id} is not a uint16')
+            entries = self._chunk_entries[channel_id] = []
+            while len(by_id) <= channel_id:
+                by_id.append(None)
+                self._prefix_sizes.append(-1)
+                self._prefixes.append(b'')
+            by_id[channel_id] = entries
         self.statistics.message_count += 1
         if self._chunk_messages == 0 or log_time_ns < self._chunk_start_time:
             self._chunk_start_time = log_time_ns
         if log_time_ns > self._chunk_end_time:
             self._chunk_end_time = log_time_ns
-        entries = self._chunk_entries.get(channel_id)
-        if entries is None:
-            entries = self._chunk_entries[channel_id] = []
         offset = self._chunk_length
-        entries.append(log_time_ns)
+        entries.append(log_time)
         entries.append(offset)
         self._chunk_messages += 1
         return offset
 
+    def _add_run(self) -> None:
+        """Add the records copied as they are to the chunk."""
+        records = self._run_records
+        if records is not None:
+            self._chunk += records[self._run_start:self._run_end]
+            self._run_records = None
+
     def _add_to_chunk(self, packed: bytes) -> None:
         """Add a Schema or Channel record to the open chunk, and close it when it is full."""
+        if self._run_records is not None:
+            self._add_run()
         self._chunk += packed
         self._chunk_length += len(packed)
         if self._chunk_length > self._chunk_size:
@@ -260,6 +303,8 @@ class McapWriter:
         """Write the open chunk and its message indexes, if it holds a message."""
         if self._chunk_messages == 0:
             return
+        if self._run_records is not None:
+            self._add_run()
         # The file's time range and per-channel counts, a chunk at a time: the same values,
         # and channels in the same order of first message, as counted per message.
         statistics = self.statistics
@@ -299,6 +344,8 @@ class McapWriter:
         self._chunk_length = 0
         self._chunk_messages = 0
         self._chunk_start_time = self._chunk_end_time = 0
+        for channel_id in self._chunk_entries:
+            self._entries_by_id[channel_id] = None
         self._chunk_entries = {}
 
     def finish(self) -> None:
