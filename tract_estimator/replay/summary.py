@@ -70,7 +70,12 @@ _OVER_LIMIT: Final = EventKind.OVER_LIMIT
 _WHEELSPIN: Final = EventKind.WHEELSPIN
 _FRICTION_DROP: Final = EventKind.FRICTION_DROP
 _OK: Final = Status.OK
+_STALE: Final = Status.STALE
+_INVALID: Final = Status.INVALID
 _PEAK: Final = FrictionSource.PEAK
+_ENGINE_TORQUE: Final = InputName.ENGINE_TORQUE
+_GEAR: Final = InputName.GEAR
+_WHEEL_SPEEDS: Final = InputName.WHEEL_SPEEDS
 
 _BLOCK: Final = 1024
 """Numbers a :class:`_Column` holds as objects before it stores them."""
@@ -79,8 +84,8 @@ _BLOCK: Final = 1024
 class _Column:
     """Numbers stored as C values in an ``array``, taken in a block at a time.
 
-    One ``array.extend`` per block instead of one ``array`` method call per number (a generic
-    call from compiled code); at most a block of numbers is held as objects. ``wider``: the
+    One ``array.fromlist`` per block instead of one ``array`` method call per number (a
+    generic call from compiled code); at most a block of numbers is held as objects. ``wider``: the
     type code to widen the array to when a number does not fit its own ('' to raise
     OverflowError); the numbers stay the same.
     """
@@ -107,17 +112,15 @@ class _Column:
             self._store()
 
     def _store(self) -> None:
-        values = self._values
-        size = len(values)
+        # fromlist: one resize, and nothing taken when a number does not fit.
         try:
-            values.extend(self._pending)
+            self._values.fromlist(self._pending)
         except OverflowError:
             if not self._wider:
                 raise
-            del values[size:]
-            values = self._values = array(self._wider, values)
+            self._values = array(self._wider, self._values)
             self._wider = ''
-            values.extend(self._pending)
+            self._values.fromlist(self._pending)
         self._pending.clear()
 
     def values(self) -> array[Any]:
@@ -204,11 +207,12 @@ class SummaryAccumulator:
         self._prior = prior_friction_coefficient
         self._drop_below = (1.0 - self.settings.friction_drop_fraction) * (
             prior_friction_coefficient)
-        self._inputs = dict.fromkeys(InputName, 0)
-        self._first_stamp_ns: int | None = None
-        self._first_log_ns: int | None = None
-        self._last_log_ns: int | None = None
-        self._status_counts = dict.fromkeys(Status, 0)
+        self._torque_inputs = self._gear_inputs = self._wheel_speed_inputs = 0
+        """Input messages counted, per input (attributes: counted in C integers)."""
+        self._first_stamp_ns = self._first_log_ns = self._last_log_ns = 0
+        """The first input's stamp and log time, the last one's log time (with any input)."""
+        self._ok_outputs = self._stale_outputs = self._invalid_outputs = 0
+        """Outputs counted, per status."""
         self._outputs = 0
         self._previous_stamp_ns = 0
         """Stamp of the previous output (with ``_outputs`` > 0)."""
@@ -250,12 +254,25 @@ class SummaryAccumulator:
 
     def add_input(self, message: InputMessage) -> None:
         """Count an input message."""
-        if self._first_stamp_ns is None:
+        name = message.name
+        if not (self._torque_inputs or self._gear_inputs or self._wheel_speed_inputs):
             self._first_stamp_ns = message.sample.stamp_ns
-        if self._first_log_ns is None:
             self._first_log_ns = message.log_time_ns
         self._last_log_ns = message.log_time_ns
-        self._inputs[message.name] += 1
+        if name is _WHEEL_SPEEDS:
+            self._wheel_speed_inputs += 1
+        elif name is _ENGINE_TORQUE:
+            self._torque_inputs += 1
+        elif name is _GEAR:
+            self._gear_inputs += 1
+        else:
+            raise ValueError(f'{name!r} is not an input')
+
+    def _input_messages(self, name: InputName) -> int:
+        """Input messages of ``name`` counted."""
+        if name is _WHEEL_SPEEDS:
+            return self._wheel_speed_inputs
+        return self._torque_inputs if name is _ENGINE_TORQUE else self._gear_inputs
 
     def add_output(self, record: OutputRecord) -> None:
         """Take one output into the totals."""
@@ -266,9 +283,17 @@ class SummaryAccumulator:
             self._weigh((stamp - earlier) * 1e-9, self._previous_over, self._previous_active,
                         self._previous_spinning)
         self._outputs += 1
-        self._status_counts[record.status] += 1
+        status = record.status
+        ok = status == _OK
+        if ok:
+            self._ok_outputs += 1
+        elif status == _STALE:
+            self._stale_outputs += 1
+        elif status == _INVALID:
+            self._invalid_outputs += 1
+        else:
+            raise ValueError(f'{status!r} is not a status')
         margin = record.margin
-        ok = record.status == _OK
         spinning = False
         if ok:
             if self._min_margin is None or margin < self._min_margin:
@@ -349,8 +374,10 @@ class SummaryAccumulator:
         stamps = np.frombuffer(ok_stamps_ns, dtype=np.int64)
         position = np.searchsorted(truth_stamps, stamps, side='left')
         count = truth_stamps.size
-        left = np.clip(position - 1, 0, count - 1)
-        right = np.clip(position, 0, count - 1)
+        # 0 <= position <= count: the neighbours' indices, clipped to the truth samples
+        # (np.maximum and np.minimum: np.clip's dispatch costs more than the rest here).
+        left = np.maximum(position - 1, 0)
+        right = np.minimum(position, count - 1)
         left_gap = np.abs(truth_stamps[left] - stamps)
         right_gap = np.abs(truth_stamps[right] - stamps)
         use_left = (position >= 1) & (left_gap <= TRUTH_MATCH_TOLERANCE_NS)
@@ -387,7 +414,7 @@ class SummaryAccumulator:
         return (int(ordered[middle - 1]) * 1e-9 + int(ordered[middle]) * 1e-9) / 2
 
     def _events(self, last_s: float) -> tuple[ReplayEvent, ...]:
-        first = self._first_stamp_ns or 0
+        first = self._first_stamp_ns
         last_stamp = self._previous_stamp_ns if self._outputs else first
         pending = [*self._closed.events, *((kind, episode, None)
                                            for kind, episode in self._open.items())]
@@ -410,7 +437,7 @@ class SummaryAccumulator:
         return tuple(events)
 
     def _identifications(self) -> tuple[FrictionIdentification, ...]:
-        first = self._first_stamp_ns or 0
+        first = self._first_stamp_ns
         found = [*self._closed.identifications]
         if self._identification is not None:
             found.append(self._identification)
@@ -432,7 +459,7 @@ class SummaryAccumulator:
                 active += last
             if self._previous_spinning:
                 spinning += last
-        first = self._first_stamp_ns or 0
+        first = self._first_stamp_ns
         min_time = None
         if self._min_margin is not None:
             min_time = (self._min_margin_stamp_ns - first) * 1e-9
@@ -441,14 +468,16 @@ class SummaryAccumulator:
             slip_time = (self._peak_slip_stamp_ns - first) * 1e-9
         compared, load_errors = self._load_errors()
         span = 0.0
-        if self._first_log_ns is not None and self._last_log_ns is not None:
+        if self._torque_inputs or self._gear_inputs or self._wheel_speed_inputs:
             span = (self._last_log_ns - self._first_log_ns) * 1e-9
         return ReplaySummary(
             bag=bag, output=output, namespace=namespace, duration_s=span,
-            input_messages={name.value: count for name, count in self._inputs.items()},
+            input_messages={name.value: self._input_messages(name) for name in InputName},
             copied_messages=self.copied_messages, outputs=self._outputs,
             status_counts={member.name.lower(): count
-                           for member, count in self._status_counts.items()},
+                           for member, count in ((_OK, self._ok_outputs),
+                                                 (_STALE, self._stale_outputs),
+                                                 (_INVALID, self._invalid_outputs))},
             min_margin=self._min_margin, min_margin_time_s=min_time, time_over_limit_s=over,
             cap_active_s=active, slip_threshold=self.settings.slip_threshold,
             peak_slip=self._peak_slip, peak_slip_time_s=slip_time,
