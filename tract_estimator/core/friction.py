@@ -72,6 +72,13 @@ class FrictionSource(IntEnum):
     PEAK = 2
 
 
+# The members as constants of the compiled module (an enum's members are attributes of a class
+# of plain Python, looked up at each use otherwise).
+_PRIOR: Final = FrictionSource.PRIOR
+_LOWER_BOUND: Final = FrictionSource.LOWER_BOUND
+_PEAK: Final = FrictionSource.PEAK
+
+
 @dataclass(frozen=True, slots=True)
 class FrictionSettings:
     """Tuning of the observer and the friction estimate (``estimator.friction.*``).
@@ -379,19 +386,27 @@ def _noise(variance: float, second_difference: float, alpha: float, seed: float)
     return _lowpass(variance, sample, alpha)
 
 
-def _with_episode(common: WheelTrack, *, pending_s: float = 0.0, pending_low: float = 0.0,
+_Common = tuple[float, float, float, float, tuple[tuple[float, float], tuple[float, float]],
+                float, float, int, float, float]
+"""A track's filters, noise and run-up for one sample, before its peak decision: the first ten
+fields of :class:`WheelTrack`, in order (a tuple: the compiled module keeps it in C values, no
+object made for it)."""
+
+
+def _with_episode(common: _Common, *, pending_s: float = 0.0, pending_low: float = 0.0,
                   pending_high: float = 0.0, past_peak: bool = False, episode_s: float = 0.0,
                   episode_ratio: float = 0.0, settling: bool = False, settle_high: float = 0.0,
                   best_ratio: float = 0.0, best_slip: float = 0.0) -> WheelTrack:
     """``common``'s filters, noise and run-up with this detection and episode."""
-    return WheelTrack(slip=common.slip, slip_fast=common.slip_fast, ratio=common.ratio,
-                      ratio_fast=common.ratio_fast, raw=common.raw,
-                      slip_noise=common.slip_noise, ratio_noise=common.ratio_noise,
-                      runup_samples=common.runup_samples, runup_ratio=common.runup_ratio,
-                      runup_slip=common.runup_slip, pending_s=pending_s,
-                      pending_low=pending_low, pending_high=pending_high, past_peak=past_peak,
-                      episode_s=episode_s, episode_ratio=episode_ratio, settling=settling,
-                      settle_high=settle_high, best_ratio=best_ratio, best_slip=best_slip)
+    (slip, slip_fast, ratio, ratio_fast, raw, slip_noise, ratio_noise, runup_samples,
+     runup_ratio, runup_slip) = common
+    return WheelTrack(slip=slip, slip_fast=slip_fast, ratio=ratio, ratio_fast=ratio_fast,
+                      raw=raw, slip_noise=slip_noise, ratio_noise=ratio_noise,
+                      runup_samples=runup_samples, runup_ratio=runup_ratio,
+                      runup_slip=runup_slip, pending_s=pending_s, pending_low=pending_low,
+                      pending_high=pending_high, past_peak=past_peak, episode_s=episode_s,
+                      episode_ratio=episode_ratio, settling=settling, settle_high=settle_high,
+                      best_ratio=best_ratio, best_slip=best_slip)
 
 
 def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSettings, dt: float,
@@ -430,10 +445,8 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
     else:
         runup_samples, runup_ratio, runup_slip = 0, 0.0, 0.0
     # The filters, noise and run-up of this sample, before any peak decision.
-    common = WheelTrack(slip=slip, slip_fast=slip_fast, ratio=ratio, ratio_fast=ratio_fast,
-                        raw=(raw, track.raw[0]), slip_noise=slip_noise,
-                        ratio_noise=ratio_noise, runup_samples=runup_samples,
-                        runup_ratio=runup_ratio, runup_slip=runup_slip)
+    common = (slip, slip_fast, ratio, ratio_fast, (raw, track.raw[0]), slip_noise, ratio_noise,
+              runup_samples, runup_ratio, runup_slip)
     if not track.past_peak:
         # The slip grows while the force ratio does not: dm/ds <= 0, the top of the curve.
         # Either the ratio falls below its own recent average while the slip jumps (a sudden
@@ -499,7 +512,7 @@ def _track(track: WheelTrack, evidence: WheelEvidence, settings: FrictionSetting
                                and slip_fast - slip > STABLE_SLIP_FALL + slip_margin
                                and ratio < (1.0 - PEAK_RISE) * ratio_fast - ratio_margin)
     if back_on_the_stable_side or slip <= settings.min_peak_slip:
-        return common
+        return _with_episode(common)
     return _with_episode(common, past_peak=True, episode_s=episode_s,
                          episode_ratio=episode_ratio, settling=settling,
                          settle_high=settle_high, best_ratio=best_ratio, best_slip=best_slip)
@@ -545,7 +558,10 @@ def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: 
         if not any_shown or ratio > shown:
             shown, any_shown = ratio, True
     wheels = (tracks[0], tracks[1], tracks[2], tracks[3])
-    spinning = [track for track in wheels if track.past_peak]
+    spinning: list[WheelTrack] = []
+    for track in tracks:  # the list (the compiled 4-tuple would be made an object to iterate)
+        if track.past_peak:
+            spinning.append(track)
     started = bool(spinning) and not state.past_peak
     if started or not state.primed:
         lower_bound_input = 0.0 if started else shown
@@ -567,7 +583,7 @@ def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: 
             lower_bound = max(lower_bound, min(max(settled), peak))
         return FrictionState(
             friction_coefficient=estimate, friction_std=settings.peak_relative_std * peak,
-            lower_bound=lower_bound, source=FrictionSource.PEAK, identified=estimate,
+            lower_bound=lower_bound, source=_PEAK, identified=estimate,
             identified_peak=peak, lower_bound_input=lower_bound_input, wheels=wheels,
             primed=True)
     lower_bound = max(state.lower_bound * forget, lower_bound_input)
@@ -577,18 +593,18 @@ def update_friction(state: FrictionState, settings: FrictionSettings, *, prior: 
     unexcited_m = state.unexcited_m + abs(distance_m) if unexcited else 0.0
     if unexcited and unexcited_m >= settings.relaxation_hold_m and estimate != prior:
         estimate = prior + (estimate - prior) * math.exp(-dt / settings.relaxation_time_s)
-        if source is not FrictionSource.PRIOR and (
+        if source is not _PRIOR and (
                 abs(estimate - prior) <= 0.5 * abs(identified - prior)):
-            source, peak = FrictionSource.PRIOR, 0.0
+            source, peak = _PRIOR, 0.0
     estimate = min(estimate, max(prior, lower_bound))
     # A tire that passed its peak shows that peak for a moment as it recovers: only a ratio
     # beyond the identified peak and its reserve says the road has got better.
-    threshold = peak * (1.0 + settings.peak_reserve) if source is FrictionSource.PEAK else (
+    threshold = peak * (1.0 + settings.peak_reserve) if source is _PEAK else (
         estimate)
     if lower_bound > threshold:
-        estimate, source, identified, peak = (lower_bound, FrictionSource.LOWER_BOUND,
+        estimate, source, identified, peak = (lower_bound, _LOWER_BOUND,
                                               lower_bound, 0.0)
-    std = (settings.peak_relative_std * peak if source is FrictionSource.PEAK
+    std = (settings.peak_relative_std * peak if source is _PEAK
            else _blended_std(settings, estimate, prior, identified, source))
     estimate = min(max(estimate, MIN_FRICTION_COEFFICIENT), _MAX_FRICTION_COEFFICIENT)
     return FrictionState(friction_coefficient=estimate, friction_std=std,
@@ -601,18 +617,18 @@ def _blended_std(settings: FrictionSettings, estimate: float, prior: float, iden
                  source: FrictionSource) -> float:
     """The prior's std at the prior, the identified value's at it, linear in between."""
     identified_std = settings.peak_relative_std * max(identified, estimate)
-    if source is FrictionSource.LOWER_BOUND:
+    if source is _LOWER_BOUND:
         return max(identified_std, 0.5 * max(prior - estimate, 0.0))
     span = identified - prior
-    if span == 0.0 or (source is FrictionSource.PRIOR and estimate == prior):
-        return settings.prior_std if source is FrictionSource.PRIOR else identified_std
+    if span == 0.0 or (source is _PRIOR and estimate == prior):
+        return settings.prior_std if source is _PRIOR else identified_std
     weight = min(max((estimate - prior) / span, 0.0), 1.0)
     return weight * identified_std + (1.0 - weight) * settings.prior_std
 
 
 def with_prior(state: FrictionState, prior: float, settings: FrictionSettings) -> FrictionState:
     """``state`` after the prior changed: an estimate resting on the prior takes the new one."""
-    if state.source is FrictionSource.PRIOR:
+    if state.source is _PRIOR:
         return replace(state, friction_coefficient=prior, friction_std=settings.prior_std)
     return state
 

@@ -47,6 +47,8 @@ WheelQuad = tuple[float, float, float, float]
 HELD_SPEED_TOLERANCE: Final = 0.01
 """Relative speed difference below which a limited-slip axle's wheels count as held together."""
 _HELD_SPEED_FLOOR_RADPS: Final = 0.1
+_fsum: Final = math.fsum
+"""``math.fsum`` bound once (the compiled module would look it up on ``math`` at each call)."""
 
 
 @dataclass(slots=True)
@@ -84,8 +86,19 @@ class ObserverState:
 
     def driven_force_n(self, driven: tuple[bool, bool, bool, bool]) -> float:
         """Sum of the filtered ground forces of the ``driven`` wheels [N]."""
-        forces = self.forces_n
-        return math.fsum([forces[wheel] for wheel in range(4) if driven[wheel]])
+        # Wheel by wheel, by name: an index into the compiled tuples would box them each time.
+        force_fl, force_fr, force_rl, force_rr = self.forces_n
+        driven_fl, driven_fr, driven_rl, driven_rr = driven
+        forces: list[float] = []
+        if driven_fl:
+            forces.append(force_fl)
+        if driven_fr:
+            forces.append(force_fr)
+        if driven_rl:
+            forces.append(force_rl)
+        if driven_rr:
+            forces.append(force_rr)
+        return _fsum(forces)
 
 
 def _axle_torques(torque_nm: float, differential_bias: float, omega_left: float,

@@ -64,6 +64,10 @@ class InputMessage:
 
 
 _NATIVE = InputAdapters()
+_ENGINE_TORQUE: Final = InputName.ENGINE_TORQUE
+_GEAR: Final = InputName.GEAR
+"""Enum members as constants of the compiled module (attributes of a class of plain Python,
+looked up at each use otherwise)."""
 _MAX_STAMP_NS: Final = MAX_STAMP_NS
 """A constant of the compiled module (messages.stamps is plain Python)."""
 
@@ -114,9 +118,9 @@ def fixed_layout(channel: BagChannel) -> MessageLayout | None:
 def sample_from_values(name: InputName, stamp_ns: int,
                        values: tuple[Value, ...]) -> TorqueSample | GearSample | WheelSpeedSample:
     """The runtime sample of input ``name`` from its message's flat field values."""
-    if name is InputName.ENGINE_TORQUE:
+    if name is _ENGINE_TORQUE:
         return TorqueSample(stamp_ns=stamp_ns, torque_nm=_as_float(values[0]))
-    if name is InputName.GEAR:
+    if name is _GEAR:
         return GearSample(stamp_ns=stamp_ns, gear=int(values[0]))
     return WheelSpeedSample(stamp_ns=stamp_ns, wheel_speeds_radps=(
         _as_float(values[0]), _as_float(values[1]), _as_float(values[2]),
@@ -138,12 +142,13 @@ def input_from_cdr(name: InputName, layout: MessageLayout, data: bytes,
 
 
 def input_from_codec(name: InputName, layout_codec: LayoutCodec, data: bytes,
-                     log_time_ns: int) -> InputMessage | None:
+                     log_time_ns: int, *, start: int = 0, end: int = -1) -> InputMessage | None:
     """:func:`input_from_cdr` with the layout's codec at hand (what a replay keeps per channel).
 
-    None when the bytes are not exactly that layout (the caller then decodes them in full).
+    The message is ``data[start:end]`` (``end`` -1: to the end), read where it lies. None when
+    the bytes are not exactly that layout (the caller then decodes them in full).
     """
-    decoded = layout_codec.decode_fields(data)
+    decoded = layout_codec.decode_fields(data, start=start, end=end)
     if decoded is None:
         return None
     stamp_ns, frame_id, values = decoded

@@ -60,6 +60,18 @@ class InputName(StrEnum):
     WHEEL_SPEEDS = 'wheel_speeds'
 
 
+# Enum members as constants of the compiled module (the members are attributes of classes of
+# plain Python, looked up at each use otherwise).
+_ENGINE_TORQUE: Final = InputName.ENGINE_TORQUE
+_GEAR: Final = InputName.GEAR
+_WHEEL_SPEEDS: Final = InputName.WHEEL_SPEEDS
+_OK: Final = Status.OK
+_STALE: Final = Status.STALE
+_INVALID: Final = Status.INVALID
+_ONLINE: Final = FrictionMode.ONLINE
+_PRIOR: Final = FrictionSource.PRIOR
+
+
 @dataclass(slots=True)
 class TorqueSample:
     """Transmission-input torque [N m] stamped ``stamp_ns`` [ns]."""
@@ -317,14 +329,14 @@ class Estimator:
         gear = self._latest.gear
         if gear is not None and gear.gear not in self.model.gears:
             self._latest.gear = None
-            self._dropped.pop(InputName.GEAR, None)
-            self.stats[InputName.GEAR].reject(
+            self._dropped.pop(_GEAR, None)
+            self.stats[_GEAR].reject(
                 f'{unknown_gear_message(gear.gear, params.drivetrain.gear_count)} '
                 '(not in the new configuration)')
 
     def on_engine_torque(self, sample: TorqueSample) -> bool:
         """Take a torque sample; False when it was rejected."""
-        stats = self.stats[InputName.ENGINE_TORQUE]
+        stats = self.stats[_ENGINE_TORQUE]
         limit = self.settings.max_abs_torque_nm
         if not is_finite(sample.torque_nm) or abs(sample.torque_nm) > limit:
             stats.reject(f'torque_nm = {sample.torque_nm!r}: must be finite, within '
@@ -340,7 +352,7 @@ class Estimator:
 
     def on_gear(self, sample: GearSample) -> bool:
         """Take a gear sample; False when the drivetrain has no such gear."""
-        stats = self.stats[InputName.GEAR]
+        stats = self.stats[_GEAR]
         if sample.gear not in self.model.gears:
             stats.reject(unknown_gear_message(sample.gear, self.params.drivetrain.gear_count))
             return False
@@ -357,7 +369,7 @@ class Estimator:
         if why := self.clock.advance(sample.stamp_ns, self.settings.max_future_s,
                                      limit_ns=self._future_limit_ns()):
             self._drop_ahead_of(sample.stamp_ns, why)
-        stats = self.stats[InputName.WHEEL_SPEEDS]
+        stats = self.stats[_WHEEL_SPEEDS]
         limit = self.settings.max_abs_wheel_speed_radps
         # The four speeds by name: iterating the compiled sample's tuple would box it first.
         front_left, front_right, rear_left, rear_right = sample.wheel_speeds_radps
@@ -389,7 +401,7 @@ class Estimator:
         The last accepted value of the input stays in use until its timeout; the output of a
         rejected wheel-speed message is INVALID (or STALE), like that of an implausible one.
         """
-        if rejection.name is not InputName.WHEEL_SPEEDS:
+        if rejection.name is not _WHEEL_SPEEDS:
             self.stats[rejection.name].reject(rejection.reason)
             return None
         # Its stamp moves the estimator's clock as any wheel-speed sample's does.
@@ -514,11 +526,11 @@ class Estimator:
         invalid: list[str] = []
         # One call per input, in this order (a loop over a tuple of them would box each
         # timeout and build four tuples per sample in the compiled module).
-        self._check_input(InputName.ENGINE_TORQUE, latest.torque,
+        self._check_input(_ENGINE_TORQUE, latest.torque,
                           settings.engine_torque_timeout_s, stamp_ns, stale, invalid)
-        self._check_input(InputName.GEAR, latest.gear, settings.gear_timeout_s, stamp_ns,
+        self._check_input(_GEAR, latest.gear, settings.gear_timeout_s, stamp_ns,
                           stale, invalid)
-        self._check_input(InputName.WHEEL_SPEEDS, latest.wheel_speeds,
+        self._check_input(_WHEEL_SPEEDS, latest.wheel_speeds,
                           settings.wheel_speeds_timeout_s, stamp_ns, stale, invalid)
         torque = latest.torque.torque_nm if latest.torque else 0.0
         gear = latest.gear.gear if latest.gear else 0
@@ -529,13 +541,13 @@ class Estimator:
                            wheel_speeds_radps=speeds,
                            slip_speed_floor_mps=settings.slip_speed_floor_mps)
         observed: tuple[float, float] | None = None
-        if stale or self.stats[InputName.WHEEL_SPEEDS].latest_rejected:
+        if stale or self.stats[_WHEEL_SPEEDS].latest_rejected:
             # No derivative across a gap, nor from inputs that are not current.
             self._observer = None
         else:
             observed = self._observe(stamp_ns, torque, speeds, state)
         friction = self._friction
-        online = settings.friction.mode is FrictionMode.ONLINE
+        online = settings.friction.mode is _ONLINE
         mu = friction.friction_coefficient if online else model.friction_coefficient
         past_peak = online and friction.past_peak and observed is not None
         estimate = evaluate(model, engine_torque_nm=torque, gear=gear,
@@ -552,13 +564,13 @@ class Estimator:
         if not_finite:
             invalid.append(f'outputs: {not_finite} not finite')
         if stale:
-            status, reasons = Status.STALE, (*stale, *invalid)
+            status, reasons = _STALE, (*stale, *invalid)
             cap = settings.fallback_torque_cap_nm
         elif invalid:
-            status, reasons = Status.INVALID, tuple(invalid)
+            status, reasons = _INVALID, tuple(invalid)
             cap = settings.fallback_torque_cap_nm if not_finite else estimate.torque_cap_nm
         else:
-            status, reasons, cap = Status.OK, (), estimate.torque_cap_nm
+            status, reasons, cap = _OK, (), estimate.torque_cap_nm
         record = OutputRecord(
             stamp_ns=stamp_ns, status=status, wheel_loads_n=loads,
             drive_force_n=estimate.drive_force_n, traction_limit_n=estimate.limit.force_n,
@@ -567,7 +579,7 @@ class Estimator:
             cap_active=torque > cap, engine_torque_nm=torque, gear=gear,
             friction_std=friction_std, friction_lower_bound=friction.lower_bound,
             friction_utilization=utilization,
-            friction_source=friction.source if online else FrictionSource.PRIOR)
+            friction_source=friction.source if online else _PRIOR)
         return EstimatorOutput(record=record, reasons=reasons, estimate=estimate)
 
 
