@@ -159,17 +159,17 @@ def test_every_topic_has_a_written_out_message_that_agrees(output: OutputTopic) 
 
 def test_written_out_messages_that_disagree_are_not_used() -> None:
     """A message function that swaps two fields, or lacks one, does not pass the probe."""
-    def swapped(pack: Callable[..., bytes], sec: int, nanosec: int, size: int, frame: bytes,
-                record: OutputRecord) -> bytes:
+    def swapped(pack: Callable[..., bytes], sec: object, nanosec: object, size: int,
+                frame: bytes, record: OutputRecord) -> bytes:
         return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.cap_active,
                     record.torque_cap_nm)
 
-    def short(pack: Callable[..., bytes], sec: int, nanosec: int, size: int, frame: bytes,
-              record: OutputRecord) -> bytes:
+    def short(pack: Callable[..., bytes], sec: object, nanosec: object, size: int,
+              frame: bytes, record: OutputRecord) -> bytes:
         return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.torque_cap_nm)
 
-    def right(pack: Callable[..., bytes], sec: int, nanosec: int, size: int, frame: bytes,
-              record: OutputRecord) -> bytes:
+    def right(pack: Callable[..., bytes], sec: object, nanosec: object, size: int,
+              frame: bytes, record: OutputRecord) -> bytes:
         return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.torque_cap_nm,
                     record.cap_active)
 

@@ -210,18 +210,20 @@ _NS_PER_S: Final = NS_PER_S
 # (Constants of the compiled module: messages.stamps is plain Python, whose names the compiled
 # code would look up per record.)
 _Pack = Callable[..., bytes]
-_Message = Callable[[_Pack, int, int, int, bytes, OutputRecord], bytes]
+_Message = Callable[[_Pack, object, object, int, bytes, OutputRecord], bytes]
 """A topic's whole message: ``(pack, sec, nanosec, frame id size, frame id bytes, record)``,
-with ``pack`` the message struct's packer for that frame id."""
+with ``pack`` the message struct's packer for that frame id. The stamp's ``sec`` and
+``nanosec`` are integers made objects once per record (typed ``object``, the compiled
+functions hand them to ``pack`` as they are, instead of making new ones for each topic)."""
 
 
-def _torque_cap_message(pack: _Pack, sec: int, nanosec: int, size: int, frame: bytes,
+def _torque_cap_message(pack: _Pack, sec: object, nanosec: object, size: int, frame: bytes,
                         record: OutputRecord) -> bytes:
     return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.torque_cap_nm,
                 record.cap_active)
 
 
-def _traction_state_message(pack: _Pack, sec: int, nanosec: int, size: int, frame: bytes,
+def _traction_state_message(pack: _Pack, sec: object, nanosec: object, size: int, frame: bytes,
                             record: OutputRecord) -> bytes:
     slip = record.slip_ratio
     return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.drive_force_n,
@@ -229,14 +231,14 @@ def _traction_state_message(pack: _Pack, sec: int, nanosec: int, size: int, fram
                 record.friction_coefficient, slip[0], slip[1], slip[2], slip[3], record.status)
 
 
-def _wheel_loads_message(pack: _Pack, sec: int, nanosec: int, size: int, frame: bytes,
+def _wheel_loads_message(pack: _Pack, sec: object, nanosec: object, size: int, frame: bytes,
                          record: OutputRecord) -> bytes:
     loads = record.wheel_loads_n
     return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, loads[0], loads[1], loads[2],
                 loads[3])
 
 
-def _friction_estimate_message(pack: _Pack, sec: int, nanosec: int, size: int, frame: bytes,
+def _friction_estimate_message(pack: _Pack, sec: object, nanosec: object, size: int, frame: bytes,
                                record: OutputRecord) -> bytes:
     return pack(ENCAPSULATION_LE, sec, nanosec, size, frame, record.friction_coefficient,
                 record.friction_std, record.friction_lower_bound, record.friction_utilization,
@@ -283,10 +285,18 @@ def _agrees(message: _Message, output: OutputTopic) -> bool:
     return got == layout_codec.encode(record.stamp_ns, _PROBE_FRAME, output.values(record))
 
 
+_AGREED: Final[dict[OutputTopic, _Message | None]] = {}
+""":func:`direct_message` of each topic asked about (the probe encodes, once per topic)."""
+
+
 def direct_message(output: OutputTopic) -> _Message | None:
     """The written-out message function of ``output``, if there is one and it agrees."""
+    if output in _AGREED:
+        return _AGREED[output]
     message = _DIRECT_MESSAGES.get(output.topic)
-    return message if message is not None and _agrees(message, output) else None
+    agreed = message if message is not None and _agrees(message, output) else None
+    _AGREED[output] = agreed
+    return agreed
 
 
 _FramePlan = tuple[tuple[_Pack, bytes, int, _Message | None, tuple[_Part, ...]], ...]
@@ -361,15 +371,18 @@ class OutputEncoder:
         sec, nanosec = self._stamp(record)
         return _pack_entry(self._plan(frame_id)[index], sec, nanosec, record)
 
-    def _stamp(self, record: OutputRecord) -> tuple[int, int]:
+    def _stamp(self, record: OutputRecord) -> tuple[object, object]:
         stamp = record.stamp_ns
         if self._check_stamps and not 0 <= stamp <= _MAX_STAMP_NS:
             stamp_fields(stamp)  # raises StampRangeError, saying why
-        return stamp // _NS_PER_S, stamp % _NS_PER_S  # divmod's, in compiled code
+        # divmod's, in compiled code; made objects once, for every topic's pack.
+        sec: object = stamp // _NS_PER_S
+        nanosec: object = stamp % _NS_PER_S
+        return sec, nanosec
 
 
 def _pack_entry(entry: tuple[_Pack, bytes, int, _Message | None, tuple[_Part, ...]],
-                sec: int, nanosec: int, record: OutputRecord) -> bytes:
+                sec: object, nanosec: object, record: OutputRecord) -> bytes:
     """One topic's message from its plan entry.
 
     The entry: packer, frame id, its size, and the written-out function or else the getters.

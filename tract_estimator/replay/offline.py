@@ -36,7 +36,11 @@ from tract_estimator.bag.mcap_bag import (
     OfferedQos,
     RecordBatch,
 )
-from tract_estimator.bag.mcap_format import message_channel_id, message_data, message_log_time
+from tract_estimator.bag.mcap_format import (
+    message_channel_id,
+    message_data_span,
+    message_log_time,
+)
 from tract_estimator.bag.output import OutputSet, check_output
 from tract_estimator.compiled import register_pickling
 from tract_estimator.config.inputs import InputsConfig
@@ -82,6 +86,10 @@ class ReplaySettings:
     summary: SummarySettings = field(default_factory=SummarySettings)
     inputs: InputsConfig = field(default_factory=InputsConfig)
     remaps: tuple[TopicRemap, ...] = ()
+
+
+_DEFAULT_SETTINGS: Final = ReplaySettings()
+"""The settings of a replay that names none (frozen: one instance serves every replay)."""
 
 
 def feed(estimator: Estimator, message: InputMessage) -> EstimatorOutput | None:
@@ -197,7 +205,7 @@ def replay_offline(bag_path: str | os.PathLike[str], params: TractionParams,
             is none, and an existing file of that name is left untouched.
         OutputError: ``out_path`` is (or lies in) the input, or cannot be written.
     """
-    settings = settings or ReplaySettings()
+    settings = settings or _DEFAULT_SETTINGS
     bag = Path(bag_path)
     out = None if out_path is None else Path(out_path)
     if out is not None:
@@ -288,8 +296,9 @@ def _replay_messages(reader: BagReader, writer: BagWriter | None, bag: Path,
             copied += 1
             if name is not None:
                 log_time = message_log_time(records, position)
+                data_start, data_end = message_data_span(records, position)
                 decoded = None if layout_codec is None else input_from_codec(
-                    name, layout_codec, message_data(records, position), log_time)
+                    name, layout_codec, records, log_time, start=data_start, end=data_end)
                 if decoded is None:
                     message = batch.message(position)
                     decoded = to_input(name, reader.decode(message), log_time,
@@ -342,7 +351,7 @@ class TruthReader:
         """
         relative = self.relative[message.channel.topic]
         decoded = None if layout_codec is None else _fixed(
-            layout_codec, message.data, message.log_time_ns)
+            layout_codec, message.data, message.log_time_ns, start=0, end=-1)
         if decoded is None:
             self._add(relative, message.log_time_ns, self._decode(message, relative), summary,
                       log, fixed=False)
@@ -355,9 +364,10 @@ class TruthReader:
         """:meth:`take` of the message at ``position`` of ``batch``, on truth ``relative``."""
         records = batch.records
         log_time = message_log_time(records, position)
+        data_start, data_end = message_data_span(records, position)
         # Only the loads (and a log) take the values; any other truth is only checked.
         decoded = None if layout_codec is None else _fixed(
-            layout_codec, message_data(records, position), log_time,
+            layout_codec, records, log_time, start=data_start, end=data_end,
             values=log is not None or relative == 'truth/wheel_loads')
         if decoded is None:
             self._add(relative, log_time, self._decode(batch.message(position), relative),
@@ -389,13 +399,14 @@ class TruthReader:
         return stamp, values
 
 
-def _fixed(layout_codec: LayoutCodec, data: bytes, log_time_ns: int, *,
+def _fixed(layout_codec: LayoutCodec, data: bytes, log_time_ns: int, *, start: int, end: int,
            values: bool = True) -> tuple[int, tuple[Value, ...]] | None:
     """Stamp (the log time for a zero stamp) and values of a fixed-layout message, or None.
 
-    ``values`` False: the message checked alike, its values left unread (``()``).
+    The message is ``data[start:end]`` (``end`` -1: to the end). ``values`` False: the message
+    checked alike, its values left unread (``()``).
     """
-    decoded = layout_codec.decode_fields(data, values=values)
+    decoded = layout_codec.decode_fields(data, values=values, start=start, end=end)
     if decoded is None:
         return None
     stamp_ns, _, read = decoded
