@@ -103,6 +103,8 @@ def _body_struct(layout: MessageLayout, frame_id_size: int) -> tuple[struct.Stru
     return struct.Struct(f'<{body}'), start
 
 
+_NOT_DECODED: Final = (-1, '', ())
+"""What :meth:`LayoutCodec.decoded` gives for bytes not of its layout."""
 _INT32_LIMIT: Final = 1 << 31
 """The smallest uint32 whose bits are a negative int32."""
 
@@ -218,26 +220,36 @@ class LayoutCodec:
         general decoder (and keep its behaviour and its error message). A NUL inside the frame
         id is kept (``mcap_ros2`` keeps it; rclpy cuts the frame id there).
         """
+        decoded = self.decoded(data, values=values, start=start, end=end)
+        return None if decoded[0] < 0 else decoded
+
+    def decoded(self, data: bytes, *, values: bool = True, start: int = 0,
+                end: int = -1) -> tuple[int, str, tuple[Value, ...]]:
+        """:meth:`decode_fields`, with ``(-1, '', ())`` for bytes not of this layout.
+
+        A tuple that is never None: the compiled module returns it in C values (no tuple
+        object and no integer object for the stamp), for callers that decode every message.
+        """
         if end < 0:
             end = len(data)
         length = end - start
         if (start < 0 or end > len(data) or length < _HEAD_SIZE or data[start] != 0
                 or data[start + 1] != 1 or data[start + 2] != 0):
-            return None
+            return _NOT_DECODED
         # The header's three uint32 read byte by byte (compiled: no struct call, no tuple),
         # what _HEAD.unpack_from gives; ``int32 sec`` is negative when its top bit is set.
         sec = _u32(data, start + 4)
         nanosec = _u32(data, start + 8)
         size = _u32(data, start + 12)
         if sec >= _INT32_LIMIT or nanosec >= _NS_PER_S:
-            return None
+            return _NOT_DECODED
         if size == self._last_size:
             unpack, body_start, exact = self._last_unpack, self._last_start, self._last_exact
         else:
             body = self._bodies.get(size)
             if body is None:
                 if size < 1 or _HEAD_SIZE + size > length:
-                    return None
+                    return _NOT_DECODED
                 if len(self._bodies) >= _CACHE_SIZE:
                     self._bodies.clear()
                 body_struct, body_start = _body_struct(self.layout, size)
@@ -250,9 +262,9 @@ class LayoutCodec:
         options = data[start + 3]
         if not (padding == options if options else
                 padding == 0 or (0 < padding < 4 and length % 4 == 0)):
-            return None
+            return _NOT_DECODED
         if data[start + body_start - 1] != 0:
-            return None
+            return _NOT_DECODED
         known, frame_id = self._last_frame
         if not _bytes_at(data, start + _HEAD_SIZE, known, size - 1):
             # Another frame id than the previous message's: decode it (once per change).
@@ -260,7 +272,7 @@ class LayoutCodec:
             try:
                 frame_id = encoded.decode('utf-8')
             except UnicodeDecodeError:
-                return None
+                return _NOT_DECODED
             self._last_frame = (encoded, frame_id)
         return (_stamp_ns(sec, nanosec), frame_id,
                 unpack(data, start + body_start) if values else ())
