@@ -83,12 +83,17 @@ def _axle_loads_affine(model: VehicleModel, direction: int, travel: int,
     return static_front, slope_front, model.weight_normal_n - static_front
 
 
+_SIDES: Final = {'front': ('front_left', 'front_right'), 'rear': ('rear_left', 'rear_right')}
+"""The wheels of each axle, left and right: the names :func:`_light_wheel` gives, made once."""
+
+
 def _light_wheel(axle: AxleModel, direction: int) -> str:
     sense = axle.lateral_shift_per_n * direction
-    if sense > 0.0:
-        return f'{axle.name}_right'
-    if sense < 0.0:
-        return f'{axle.name}_left'
+    if sense > 0.0 or sense < 0.0:
+        sides = _SIDES.get(axle.name)
+        if sides is not None:
+            return sides[1] if sense > 0.0 else sides[0]
+        return f'{axle.name}_right' if sense > 0.0 else f'{axle.name}_left'
     return axle.name
 
 

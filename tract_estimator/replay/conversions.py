@@ -148,10 +148,9 @@ def input_from_codec(name: InputName, layout_codec: LayoutCodec, data: bytes,
     The message is ``data[start:end]`` (``end`` -1: to the end), read where it lies. None when
     the bytes are not exactly that layout (the caller then decodes them in full).
     """
-    decoded = layout_codec.decode_fields(data, start=start, end=end)
-    if decoded is None:
+    stamp_ns, frame_id, values = layout_codec.decoded(data, start=start, end=end)
+    if stamp_ns < 0:
         return None
-    stamp_ns, frame_id, values = decoded
     stamp = stamp_ns or log_time_ns
     if stamp > _MAX_STAMP_NS:  # a log time past 2038 for a zero stamp: to_input says so
         return None

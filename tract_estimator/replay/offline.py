@@ -350,13 +350,15 @@ class TruthReader:
         With ``layout_codec`` (its channel's fixed layout), straight from its CDR bytes.
         """
         relative = self.relative[message.channel.topic]
-        decoded = None if layout_codec is None else _fixed(
-            layout_codec, message.data, message.log_time_ns, start=0, end=-1)
-        if decoded is None:
-            self._add(relative, message.log_time_ns, self._decode(message, relative), summary,
-                      log, fixed=False)
-        else:
-            self._add(relative, message.log_time_ns, decoded, summary, log, fixed=True)
+        log_time = message.log_time_ns
+        if layout_codec is not None:
+            stamp_ns, _, values = layout_codec.decoded(message.data)
+            if stamp_ns >= 0:
+                self._add(relative, log_time, stamp_ns or log_time, values, summary, log,
+                          fixed=True)
+                return
+        stamp, values = self._decode(message, relative)
+        self._add(relative, log_time, stamp, values, summary, log, fixed=False)
 
     def take_record(self, relative: str, batch: RecordBatch, position: int,
                     layout_codec: LayoutCodec | None, summary: SummaryAccumulator,
@@ -364,27 +366,28 @@ class TruthReader:
         """:meth:`take` of the message at ``position`` of ``batch``, on truth ``relative``."""
         records = batch.records
         log_time = message_log_time(records, position)
-        data_start, data_end = message_data_span(records, position)
-        # Only the loads (and a log) take the values; any other truth is only checked.
-        decoded = None if layout_codec is None else _fixed(
-            layout_codec, records, log_time, start=data_start, end=data_end,
-            values=log is not None or relative == 'truth/wheel_loads')
-        if decoded is None:
-            self._add(relative, log_time, self._decode(batch.message(position), relative),
-                      summary, log, fixed=False)
-        else:
-            self._add(relative, log_time, decoded, summary, log, fixed=True)
+        if layout_codec is not None:
+            data_start, data_end = message_data_span(records, position)
+            # Only the loads (and a log) take the values; any other truth is only checked.
+            stamp_ns, _, values = layout_codec.decoded(
+                records, values=log is not None or relative == 'truth/wheel_loads',
+                start=data_start, end=data_end)
+            if stamp_ns >= 0:
+                self._add(relative, log_time, stamp_ns or log_time, values, summary, log,
+                          fixed=True)
+                return
+        stamp, values = self._decode(batch.message(position), relative)
+        self._add(relative, log_time, stamp, values, summary, log, fixed=False)
 
     @staticmethod
-    def _add(relative: str, log_time_ns: int, decoded: tuple[int, tuple[Value, ...]],
+    def _add(relative: str, log_time_ns: int, stamp_ns: int, values: tuple[Value, ...],
              summary: SummaryAccumulator, log: ReplayLog | None, *, fixed: bool) -> None:
         """Record decoded truth; ``fixed``: decoded from our layout (its loads are floats)."""
-        stamp, values = decoded
         if relative == 'truth/wheel_loads':
-            summary.add_truth_loads(stamp, values if fixed else (
+            summary.add_truth_loads(stamp_ns, values if fixed else (
                 float(values[0]), float(values[1]), float(values[2]), float(values[3])))
         if log is not None:
-            log.add_truth(relative, log_time_ns, stamp, values)
+            log.add_truth(relative, log_time_ns, stamp_ns, values)
 
     def _decode(self, message: BagMessage, relative: str) -> tuple[int, tuple[Value, ...]]:
         """Decode a truth message with its schema (``mcap_ros2``)."""
@@ -397,20 +400,6 @@ class TruthReader:
             raise BagError(f'{self._source}: truth topic {channel.topic} does not have the '
                            f'fields of its type: {err}') from err
         return stamp, values
-
-
-def _fixed(layout_codec: LayoutCodec, data: bytes, log_time_ns: int, *, start: int, end: int,
-           values: bool = True) -> tuple[int, tuple[Value, ...]] | None:
-    """Stamp (the log time for a zero stamp) and values of a fixed-layout message, or None.
-
-    The message is ``data[start:end]`` (``end`` -1: to the end). ``values`` False: the message
-    checked alike, its values left unread (``()``).
-    """
-    decoded = layout_codec.decode_fields(data, values=values, start=start, end=end)
-    if decoded is None:
-        return None
-    stamp_ns, _, read = decoded
-    return stamp_ns or log_time_ns, read
 
 
 OUTPUTS_TYPES: Final = {output.topic: output.type_name for output in OUTPUTS}
