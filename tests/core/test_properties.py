@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import struct
+from collections.abc import Callable
 from dataclasses import replace
 
 from hypothesis import given, settings
@@ -13,6 +16,7 @@ from tract_estimator.core.cap import torque_cap_nm
 from tract_estimator.core.limits import LimitReason, traction_limit
 from tract_estimator.core.loads import wheel_loads
 from tract_estimator.core.model import VehicleModel
+from tract_estimator.core.observer import ObserverState
 from tract_estimator.core.params import Differential, Layout, TractionParams
 
 EXAMPLES = settings(max_examples=150, deadline=None)
@@ -147,3 +151,28 @@ def test_limit_binds_its_constraint(params: TractionParams, mu: float, direction
         axle_load = loads[f'{axle.name}_left'] + loads[f'{axle.name}_right']
         assert_allclose(axle.drive_share * abs(limit.force_n), mu * axle_load, rtol=1e-9,
                         atol=1e-9 * model.weight_normal_n)
+
+
+_FORCES = st.floats(allow_nan=True, allow_infinity=True) | st.sampled_from(
+    [0.0, -0.0, 1e308, -1e308, 5e-324, -5e-324, math.inf, -math.inf, math.nan])
+
+
+def _outcome(call: Callable[[], float]) -> tuple[str, bytes]:
+    """What a sum gives: its exception's type, or its value's bits."""
+    try:
+        return '', struct.pack('<d', call())
+    except (OverflowError, ValueError) as err:
+        return type(err).__name__, b''
+
+
+@given(forces=st.tuples(_FORCES, _FORCES, _FORCES, _FORCES),
+       driven=st.tuples(st.booleans(), st.booleans(), st.booleans(), st.booleans()))
+def test_driven_force_is_the_fsum_of_the_driven_wheels(
+        forces: tuple[float, float, float, float],
+        driven: tuple[bool, bool, bool, bool]) -> None:
+    """driven_force_n is math.fsum of the driven wheels' forces, bit for bit, errors alike."""
+    state = ObserverState(stamp_ns=0, wheel_speeds_radps=(0.0, 0.0, 0.0, 0.0),
+                          forces_n=forces, primed=True)
+    chosen = [force for force, on in zip(forces, driven, strict=True) if on]
+    assert _outcome(lambda: state.driven_force_n(driven)) == _outcome(
+        lambda: math.fsum(chosen))

@@ -98,6 +98,13 @@ class ObserverState:
             forces.append(force_rl)
         if driven_rr:
             forces.append(force_rr)
+        if len(forces) == 2:
+            # One driven axle: when the IEEE sum of the two is finite (so are both) and not
+            # zero, it is what fsum gives (both round the exact sum to nearest even), without
+            # the call; fsum decides the rest (an infinity, an overflow, the sign of a zero).
+            total = forces[0] + forces[1]
+            if total != 0.0 and not (math.isinf(total) or math.isnan(total)):
+                return total
         return _fsum(forces)
 
 
