@@ -306,6 +306,25 @@ _FRAME_CACHE_SIZE: Final = 64
 """Frame ids an :class:`OutputEncoder` keeps plans for (as the codecs' struct caches)."""
 
 
+class _StandardPlan:
+    """The packers of the topics of :data:`OUTPUTS` for one frame id, in that order.
+
+    With the frame id's bytes and their size with the NUL (the same for every topic).
+    """
+
+    __slots__ = ('frame', 'friction_estimate', 'size', 'torque_cap', 'traction_state',
+                 'wheel_loads')
+
+    def __init__(self, torque_cap: _Pack, traction_state: _Pack, wheel_loads: _Pack,
+                 friction_estimate: _Pack, frame: bytes, size: int) -> None:
+        self.torque_cap = torque_cap
+        self.traction_state = traction_state
+        self.wheel_loads = wheel_loads
+        self.friction_estimate = friction_estimate
+        self.frame = frame
+        self.size = size
+
+
 class OutputEncoder:
     """The CDR bytes of every output topic for one record, in :data:`OUTPUTS` order.
 
@@ -314,7 +333,8 @@ class OutputEncoder:
     structs precompiled: what the node, offline replay and :func:`encode_outputs` use per
     record. The stamp is split (and checked) once per record, the structs of all topics are
     found with one lookup of the frame id, and each topic's message comes from its written-out
-    function (:func:`direct_message`) where it agrees with the table.
+    function (:func:`direct_message`) where it agrees with the table; for the topics of
+    :data:`OUTPUTS` that all agree, in that order, the four are called directly.
 
     Args:
         outputs: The topics, in publishing order.
@@ -324,7 +344,8 @@ class OutputEncoder:
             node, which publishes what the stamp of its input makes of it.
     """
 
-    __slots__ = ('_check_stamps', '_codecs', '_frames', '_messages', '_parts', 'outputs')
+    __slots__ = ('_check_stamps', '_codecs', '_frames', '_messages', '_parts', '_standard',
+                 '_standard_plans', 'outputs')
 
     def __init__(self, outputs: Sequence[OutputTopic] = OUTPUTS, *,
                  check_stamps: bool = True) -> None:
@@ -335,6 +356,22 @@ class OutputEncoder:
         self._messages = tuple(direct_message(output) for output in self.outputs)
         self._parts = tuple(_parts(output) for output in self.outputs)
         self._frames: dict[str, _FramePlan] = {}
+        self._standard = self.outputs == OUTPUTS and all(
+            message is _DIRECT_MESSAGES[output.topic]
+            for message, output in zip(self._messages, self.outputs, strict=True))
+        """The topics of OUTPUTS, each with its written-out function (called directly)."""
+        self._standard_plans: dict[str, _StandardPlan] = {}
+
+    def _standard_plan(self, frame_id: str) -> _StandardPlan:
+        """:meth:`_plan` of the topics of OUTPUTS as a :class:`_StandardPlan`."""
+        plan = self._standard_plans.get(frame_id)
+        if plan is None:
+            if len(self._standard_plans) >= _FRAME_CACHE_SIZE:
+                self._standard_plans.clear()
+            cap, state, loads, friction = self._plan(frame_id)
+            plan = self._standard_plans[frame_id] = _StandardPlan(
+                cap[0], state[0], loads[0], friction[0], frame=cap[1], size=cap[2])
+        return plan
 
     def _plan(self, frame_id: str) -> _FramePlan:
         """Each topic's packer for ``frame_id``, made once per frame id."""
@@ -357,6 +394,15 @@ class OutputEncoder:
             StampRangeError: With ``check_stamps``, the record's stamp is not a ROS Time.
         """
         sec, nanosec = self._stamp(record)
+        if self._standard:
+            plan = self._standard_plan(frame_id)
+            frame, size = plan.frame, plan.size
+            return [_torque_cap_message(plan.torque_cap, sec, nanosec, size, frame, record),
+                    _traction_state_message(plan.traction_state, sec, nanosec, size, frame,
+                                            record),
+                    _wheel_loads_message(plan.wheel_loads, sec, nanosec, size, frame, record),
+                    _friction_estimate_message(plan.friction_estimate, sec, nanosec, size,
+                                               frame, record)]
         return [_pack_entry(entry, sec, nanosec, record) for entry in self._plan(frame_id)]
 
     def encode_one(self, index: int, record: OutputRecord, frame_id: str) -> bytes:
