@@ -387,14 +387,17 @@ class SummaryAccumulator:
         if not matched.any():
             return 0, ()
         best = np.where(use_right, right, left)[matched]
-        estimates = np.frombuffer(self._ok_loads.values()).reshape(-1, 4)[matched]
-        truths = truth_loads[best]
+        # Wheel by wheel in rows (contiguous: fsum reads them through a memoryview, without
+        # a list of them).
+        estimates = np.ascontiguousarray(
+            np.frombuffer(self._ok_loads.values()).reshape(-1, 4)[matched].T)
+        truths = np.ascontiguousarray(truth_loads[best].T)
         errors = []
         pairs = int(matched.sum())
         for wheel_index, wheel in enumerate(WHEEL_NAMES):
-            diffs = estimates[:, wheel_index] - truths[:, wheel_index]
-            mean_true = math.fsum(truths[:, wheel_index].tolist()) / pairs
-            rms = math.sqrt(math.fsum((diffs * diffs).tolist()) / pairs)
+            diffs = estimates[wheel_index] - truths[wheel_index]
+            mean_true = math.fsum(memoryview(truths[wheel_index])) / pairs
+            rms = math.sqrt(math.fsum(memoryview(diffs * diffs)) / pairs)
             largest = float(np.max(np.abs(diffs)))
             scale = 100.0 / mean_true if mean_true > 0.0 else math.nan
             errors.append(WheelLoadError(wheel=wheel, rms_n=rms, max_n=largest,
