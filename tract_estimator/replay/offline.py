@@ -259,11 +259,8 @@ def _replay_messages(reader: BagReader, writer: BagWriter | None, bag: Path,
     index = 0
     copied = 0
     interrupted = False
-    # Per channel id of each file of the bag: the writer's id of its copy (-1: a replaced
-    # topic; 0 for any other without a writer), the input it carries (None if none), the codec
-    # of its fixed layout (None if not ours), the truth it carries (None if none).
-    routes: dict[int, dict[int, tuple[int, InputName | None, LayoutCodec | None, str | None]]]
-    routes = {}
+    # Per channel id of each file of the bag, what to do with its messages.
+    routes: dict[int, dict[int, _Route]] = {}
     for batch in reader.record_batches():
         records = batch.records
         file_routes = routes.get(batch.file)
@@ -285,10 +282,11 @@ def _replay_messages(reader: BagReader, writer: BagWriter | None, bag: Path,
                     target = copier.target(channel)
                 else:
                     target = -1 if channel.topic in replaced else 0
-                route = file_routes[channel_id] = (
+                route = file_routes[channel_id] = _Route(
                     target, inputs.get(channel.topic),
                     None if layout is None else codec(layout), truth.relative.get(channel.topic))
-            target, name, layout_codec, truth_name = route
+            target, name, layout_codec, truth_name = (route.target, route.name, route.codec,
+                                                      route.truth)
             if target < 0:
                 continue
             if writer is not None:
@@ -322,6 +320,27 @@ def _replay_messages(reader: BagReader, writer: BagWriter | None, bag: Path,
             break
     summary.copied_messages = copied
     return interrupted
+
+
+class _Route:
+    """What a replay does with the messages of one channel of one file of the bag.
+
+    Attributes:
+        target: The writer's id of the channel's copy; -1 for a replaced topic (an output),
+            0 for any other without a writer.
+        name: The input the channel carries, None if none.
+        codec: The codec of the channel's fixed layout, None if its schema is not ours.
+        truth: The relative truth topic the channel carries, None if none.
+    """
+
+    __slots__ = ('codec', 'name', 'target', 'truth')
+
+    def __init__(self, target: int, name: InputName | None, codec: LayoutCodec | None,
+                 truth: str | None) -> None:
+        self.target = target
+        self.name = name
+        self.codec = codec
+        self.truth = truth
 
 
 class TruthReader:
