@@ -4,12 +4,15 @@
 parameter file) times, best of 7 in CPU time, each part of what ``replay_offline`` does, on
 the build this process runs (``TRACT_ESTIMATOR_PURE_PYTHON=1`` for the Python source):
 
-- read: every message of the bag through ``BagReader.message_batches``;
-- decode: the inputs' CDR into runtime samples (``input_from_codec``, the codec of each
-  channel at hand as in the replay; the truth not counted);
+- read: every message of the bag through ``BagReader.record_batches``, each one's channel id
+  and log time read where its record lies (what the replay loop reads of every message);
+- decode: the inputs' CDR into runtime samples, read in place (``input_from_codec`` with the
+  record's data span, the codec of each channel at hand as in the replay; the truth not
+  counted);
 - estimate: the samples through a fresh ``Estimator`` (``feed``);
 - encode: every output set into its four CDR messages (``OutputEncoder.encode``);
-- write: the bag's messages and the outputs through ``BagWriter``;
+- write: the bag's messages copied as they are (``BagWriter.copy_record``) and each output
+  set after its wheel-speed message (``BagWriter.write_messages``), as the replay writes them;
 - summary: the running summary of the inputs, outputs and truth loads;
 - replay: the whole ``replay_offline``, for the sum to be compared with.
 
@@ -25,7 +28,12 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from tract_estimator.bag.mcap_bag import BagMessage, BagReader, BagWriter, OfferedQos
+from tract_estimator.bag.mcap_bag import BagReader, BagWriter, OfferedQos
+from tract_estimator.bag.mcap_format import (
+    message_channel_id,
+    message_data_span,
+    message_log_time,
+)
 from tract_estimator.compiled import build_status
 from tract_estimator.config.estimator_settings import load_settings
 from tract_estimator.config.params_file import load_params
@@ -55,30 +63,38 @@ def stages(bag: Path, params_path: Path, out_dir: Path) -> dict[str, float]:
     """Each stage's best CPU time per wheel-speed message [us], and the whole replay's."""
     params, settings = load_params(params_path), load_settings(params_path)
     with BagReader(bag) as reader:
-        raw: list[BagMessage] = list(reader.messages())
         channels = reader.channels
+        # Every message as (channel, its records, its position), in the replay's order.
+        raw = [(batch.channel(message_channel_id(batch.records, position)), batch.records,
+                position)
+               for batch in reader.record_batches() for position in batch.positions]
     layouts = {channel.key: fixed_layout(channel) for channel in channels}
     names = {str(name) for name in InputName}
-    encoded_inputs: list[tuple[InputName, LayoutCodec, bytes, int]] = []
-    for message in raw:
-        name = message.channel.topic.rsplit('/', 1)[-1]
-        layout = layouts[message.channel.key]
+    encoded_inputs: list[tuple[InputName, LayoutCodec, bytes, int, int, int]] = []
+    for channel, records, position in raw:
+        name = channel.topic.rsplit('/', 1)[-1]
+        layout = layouts[channel.key]
         if name in names and layout is not None:
-            encoded_inputs.append((InputName(name), codec(layout), message.data,
-                                   message.log_time_ns))
-    inputs = [decoded for decoded in (input_from_codec(*item) for item in encoded_inputs)
-              if decoded is not None]
+            start, end = message_data_span(records, position)
+            encoded_inputs.append((InputName(name), codec(layout), records,
+                                   message_log_time(records, position), start, end))
+    inputs = [decoded for decoded in (
+        input_from_codec(name, layout_codec, records, log_time, start=start, end=end)
+        for name, layout_codec, records, log_time, start, end in encoded_inputs)
+        if decoded is not None]
     outputs: list[tuple[InputMessage, EstimatorOutput]] = []
 
     def read() -> None:
         with BagReader(bag) as reader:
-            for batch in reader.message_batches():
-                for _ in batch:
-                    pass
+            for batch in reader.record_batches():
+                records = batch.records
+                for position in batch.positions:
+                    message_channel_id(records, position)
+                    message_log_time(records, position)
 
     def decode() -> None:
-        for name, layout_codec, data, log_time_ns in encoded_inputs:
-            input_from_codec(name, layout_codec, data, log_time_ns)
+        for name, layout_codec, records, log_time_ns, start, end in encoded_inputs:
+            input_from_codec(name, layout_codec, records, log_time_ns, start=start, end=end)
 
     def estimate() -> None:
         outputs.clear()
@@ -90,8 +106,9 @@ def stages(bag: Path, params_path: Path, out_dir: Path) -> dict[str, float]:
 
     estimate()
     encoder = OutputEncoder(OUTPUTS)
-    encoded = [(message.log_time_ns, encoder.encode(output.record, message.frame_id))
-               for message, output in outputs]
+    # The output sets by the log time of their wheel-speed message, written after it.
+    encoded = {message.log_time_ns: encoder.encode(output.record, message.frame_id)
+               for message, output in outputs}
 
     def encode() -> None:
         for message, output in outputs:
@@ -100,14 +117,14 @@ def stages(bag: Path, params_path: Path, out_dir: Path) -> dict[str, float]:
     def write() -> None:
         with BagWriter(out_dir / 'stages.mcap') as writer:
             ids = {channel.key: writer.add_channel(channel) for channel in channels}
-            output_ids = [writer.add_topic(f'/stages/{output.topic}', output.type_name,
-                                           qos=OfferedQos.RELIABLE) for output in OUTPUTS]
-            for message in raw:
-                writer.write(ids[message.channel.key], message.log_time_ns, message.data,
-                             publish_time_ns=message.publish_time_ns)
-            for log_time, messages in encoded:
-                for channel_id, data in zip(output_ids, messages, strict=True):
-                    writer.write(channel_id, log_time, data)
+            output_ids = tuple(writer.add_topic(f'/stages/{output.topic}', output.type_name,
+                                                qos=OfferedQos.RELIABLE) for output in OUTPUTS)
+            for channel, records, position in raw:
+                writer.copy_record(ids[channel.key], records, position)
+                messages = encoded.get(message_log_time(records, position))
+                if messages is not None and channel.topic.endswith('/wheel_speeds'):
+                    writer.write_messages(output_ids, message_log_time(records, position),
+                                          messages)
 
     def summarise() -> None:
         summary = SummaryAccumulator.for_params(params, compare_truth=True)
