@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import shutil
+import os
 import signal
 import subprocess
 import sys
@@ -118,11 +118,12 @@ def test_ctrl_c_leaves_readable_tables_and_resume_completes(cluster: FleetCluste
     folder = tmp_path / 'bags'
     folder.mkdir()
     # Enough work that the run is still going when the first part file (written every 2 s)
-    # appears: the compiled replay takes a 60 s bag in ~0.2 s.
-    count = 40
-    write_bag(folder / 'bag_00.mcap', duration_s=60.0)
+    # appears: the compiled replay takes a 120 s bag in ~0.05 s without an output bag, a task
+    # ~0.06 s, so 100 of them take ~6 s (hard links: the same bytes under 100 names).
+    count = 100
+    write_bag(folder / 'bag_00.mcap', duration_s=120.0)
     for index in range(1, count):
-        shutil.copyfile(folder / 'bag_00.mcap', folder / f'bag_{index:02d}.mcap')
+        os.link(folder / 'bag_00.mcap', folder / f'bag_{index:02d}.mcap')
     out = tmp_path / 'out'
     process = subprocess.Popen([*TRACT, 'fleet', folder, '--params', PARAMS, '--out', out,
                                 '--workers', '1'], cwd=REPO, stdout=subprocess.PIPE,
