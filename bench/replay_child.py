@@ -23,6 +23,7 @@ def main(argv: list[str]) -> int:
     params = load_params(params_path)
     wall_s = float('inf')
     for _ in range(repeat):
+        Path(out).unlink(missing_ok=True)  # a new file each time (bench.replay_throughput)
         start = time.perf_counter()
         summary = replay_offline(bag, params, out)
         wall_s = min(wall_s, time.perf_counter() - start)

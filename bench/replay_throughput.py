@@ -80,6 +80,10 @@ def measure(label: str, bag: Path, params_path: Path, out: Path, *,
     replay_s = summary_s = decode_s = float('inf')
     messages, duration_s = 0, 0.0
     for _ in range(repeat):
+        # Each timed replay writes a new file, as a first `tract replay` does: replacing the
+        # previous repeat's file would add the file system's release of its blocks (~1.4 ms on
+        # this machine's ext4, mounted with discard) to the replay's time.
+        out.unlink(missing_ok=True)
         start = time.perf_counter()
         summary = replay_offline(bag, params, out)
         replay_s = min(replay_s, time.perf_counter() - start)

@@ -157,30 +157,27 @@ def decode_torque(codec: LayoutCodec, data: bytes,
     Zero stamps take the receipt time. A frame id with a NUL in it is declined too: rclpy cuts
     it there, and the general decoder gives rclpy's reading.
     """
-    decoded = codec.decode_fields(data)
-    if decoded is None or '\x00' in decoded[1]:
+    stamp_ns, frame_id, values = codec.decoded(data)  # stamp -1: not this layout
+    if stamp_ns < 0 or '\x00' in frame_id:
         return None
-    stamp_ns, frame_id, values = decoded
     return TorqueSample(stamp_ns or receipt_ns, float(values[0])), frame_id
 
 
 def decode_gear(codec: LayoutCodec, data: bytes,
                 receipt_ns: int) -> tuple[GearSample, str] | None:
     """A ``GearState`` sample and frame id from CDR; None if the fixed layout declines it."""
-    decoded = codec.decode_fields(data)
-    if decoded is None or '\x00' in decoded[1]:
+    stamp_ns, frame_id, values = codec.decoded(data)  # stamp -1: not this layout
+    if stamp_ns < 0 or '\x00' in frame_id:
         return None
-    stamp_ns, frame_id, values = decoded
     return GearSample(stamp_ns or receipt_ns, _int(values[0])), frame_id
 
 
 def decode_wheel_speeds(codec: LayoutCodec, data: bytes,
                         receipt_ns: int) -> tuple[WheelSpeedSample, str] | None:
     """A ``WheelSpeeds`` sample and frame id from CDR; None if the fixed layout declines it."""
-    decoded = codec.decode_fields(data)
-    if decoded is None or '\x00' in decoded[1]:
+    stamp_ns, frame_id, values = codec.decoded(data)  # stamp -1: not this layout
+    if stamp_ns < 0 or '\x00' in frame_id:
         return None
-    stamp_ns, frame_id, values = decoded
     return WheelSpeedSample(stamp_ns or receipt_ns, (
         float(values[0]), float(values[1]), float(values[2]), float(values[3]))), frame_id
 
