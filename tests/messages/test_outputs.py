@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Callable
 
@@ -106,7 +107,7 @@ def test_encoder_writes_each_topics_values(loads: tuple[float, float, float, flo
                                            scalars: list[float], status: Status, active: bool,
                                            source: FrictionSource, stamp: int,
                                            frames: list[str]) -> None:
-    """OutputEncoder (all topics, or one) gives encode() of each topic's values(), per frame.
+    """OutputEncoder (all at once, or into sinks) gives encode() of each topic's values().
 
     Also for topics without a written-out message function (the table's getters).
     """
@@ -119,11 +120,19 @@ def test_encoder_writes_each_topics_values(loads: tuple[float, float, float, flo
         expected = [encode(output.layout, stamp, frame, output.values(record))
                     for output in OUTPUTS]
         assert encoder.encode(record, frame) == expected
-        assert [encoder.encode_one(index, record, frame)
-                for index in range(len(OUTPUTS))] == expected
+        assert _encoded_into(encoder, record, frame) == expected
         assert by_table.encode(record, frame) == expected
-        assert [by_table.encode_one(index, record, frame)
-                for index in range(len(OUTPUTS))] == expected
+        assert _encoded_into(by_table, record, frame) == expected
+
+
+def _encoded_into(encoder: OutputEncoder, record: OutputRecord, frame: str) -> list[bytes]:
+    """What encode_into hands its sinks, topic by topic, in the order it calls them."""
+    received: list[tuple[int, bytes]] = []
+    sinks = [functools.partial(lambda index, data: received.append((index, data)), index)
+             for index in range(len(OUTPUTS))]
+    encoder.encode_into(record, frame, sinks)
+    assert [index for index, _ in received] == list(range(len(OUTPUTS)))
+    return [data for _, data in received]
 
 
 @given(loads=_quads, slip=_quads, scalars=st.lists(_finite, min_size=7, max_size=7),

@@ -405,17 +405,21 @@ class OutputEncoder:
                                                frame, record)]
         return [_pack_entry(entry, sec, nanosec, record) for entry in self._plan(frame_id)]
 
-    def encode_one(self, index: int, record: OutputRecord, frame_id: str) -> bytes:
-        """The message of the ``index``-th topic alone: ``encode(record, frame_id)[index]``.
+    def encode_into(self, record: OutputRecord, frame_id: str,
+                    sinks: Sequence[Callable[[bytes], object]]) -> None:
+        """Each topic's message, as :meth:`encode` gives it, handed to its sink in order.
 
-        The node publishes the cap (index 0) before it encodes the other topics.
+        Each message is encoded just before it is handed on: the node publishes the cap
+        (the first topic) before it encodes the others. The stamp is split and the frame id
+        looked up once for all of them.
 
         Raises:
             StampRangeError: With ``check_stamps``, the record's stamp is not a ROS Time.
-            IndexError: No topic ``index``.
+            ValueError: Not one sink per topic.
         """
         sec, nanosec = self._stamp(record)
-        return _pack_entry(self._plan(frame_id)[index], sec, nanosec, record)
+        for entry, sink in zip(self._plan(frame_id), sinks, strict=True):
+            sink(_pack_entry(entry, sec, nanosec, record))
 
     def _stamp(self, record: OutputRecord) -> tuple[object, object]:
         stamp = record.stamp_ns

@@ -23,7 +23,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, Final
 
 from tract_estimator.compiled import register_pickling
-from tract_estimator.messages.cdr import LayoutCodec, Value
+from tract_estimator.messages.cdr import LayoutCodec
 from tract_estimator.messages.outputs import OutputEncoder
 from tract_estimator.runtime.estimator import (
     Estimator,
@@ -169,7 +169,7 @@ def decode_gear(codec: LayoutCodec, data: bytes,
     stamp_ns, frame_id, values = codec.decoded(data)  # stamp -1: not this layout
     if stamp_ns < 0 or '\x00' in frame_id:
         return None
-    return GearSample(stamp_ns or receipt_ns, _int(values[0])), frame_id
+    return GearSample(stamp_ns or receipt_ns, int(values[0])), frame_id
 
 
 def decode_wheel_speeds(codec: LayoutCodec, data: bytes,
@@ -180,10 +180,6 @@ def decode_wheel_speeds(codec: LayoutCodec, data: bytes,
         return None
     return WheelSpeedSample(stamp_ns or receipt_ns, (
         float(values[0]), float(values[1]), float(values[2]), float(values[3]))), frame_id
-
-
-def _int(value: Value) -> int:
-    return int(value)
 
 
 class RawInputPath:
@@ -276,10 +272,7 @@ class RawInputPath:
 
     def publish(self, output: EstimatorOutput, frame_id: str) -> None:
         """Publish one set of outputs, the cap encoded and sent before the others."""
-        encoder, publishers, record = self._encoder, self._publishers, output.record
-        publishers[0](encoder.encode_one(0, record, frame_id))
-        for index in range(1, len(publishers)):
-            publishers[index](encoder.encode_one(index, record, frame_id))
+        self._encoder.encode_into(output.record, frame_id, self._publishers)
         self._outputs.on_output(output)
 
 
