@@ -238,18 +238,22 @@ def test_namespace_remap_and_params_file_forms(ros: Ros, tmp_path: Path, section
 
 def test_the_wait_set_holds_no_more_than_the_node_needs(
         ros: Ros, monkeypatch: pytest.MonkeyPatch) -> None:
-    """/diagnostics adds no QoS-event waitable; the name-check timer goes once its checks end."""
+    """No QoS-event waitable, also with sim time; the name-check timer goes after its checks."""
     monkeypatch.setattr(node_module, 'NAME_CHECKS', 2)
     monkeypatch.setattr(node_module, 'NAME_CHECK_PERIOD_S', 0.05)
     ros.init(['test', '--ros-args', '--params-file', str(RWD_CONFIG)])
     bare = rclpy.create_node('bare', context=ros.context)
     base = len(list(bare.waitables))
     bare.create_publisher(TorqueCap, 'extra', 1)
-    per_entity = len(list(bare.waitables)) - base  # rclpy's default event handlers
-    assert per_entity > 0
+    assert len(list(bare.waitables)) > base > 0  # rclpy's default event handlers
     node = TractEstimatorNode(context=ros.context)
-    entities = len(list(node.publishers)) + len(list(node.subscriptions))
-    assert len(list(node.waitables)) == base + per_entity * (entities - 2)  # parameter_events
+    assert len(list(node.publishers)) == 6  # four outputs, /diagnostics, /parameter_events
+    assert len(list(node.subscriptions)) == 3
+    assert list(node.waitables) == []
+    node.set_parameters([Parameter('use_sim_time', value=True)])  # rclpy subscribes /clock
+    assert len(list(node.subscriptions)) == 4
+    assert list(node.waitables) == []
+    node.set_parameters([Parameter('use_sim_time', value=False)])
     assert len(list(node.timers)) == 2  # the diagnostics report and the name check
     ros.spin(node)
     assert wait_until(lambda: len(list(node.timers)) == 1, 5.0)

@@ -45,7 +45,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ROSClock
 from rclpy.clock_type import ClockType
-from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Header
@@ -80,6 +79,7 @@ from tract_estimator.ros.parameters import (
 )
 from tract_estimator.ros.qos import DIAGNOSTICS_QOS, INPUT_QOS, OUTPUT_QOS
 from tract_estimator.ros.raw_path import RawInputPath, ReceiptClock
+from tract_estimator.ros.topic_watch import TopicWatch
 from tract_estimator.runtime import (
     Estimator,
     InputName,
@@ -122,7 +122,14 @@ class TractEstimatorNode(TypedNode):
 
     Construction raises :class:`ConfigurationError` (after destroying the node) when the
     parameters it was given cannot describe a vehicle; every problem is listed.
+
+    None of its endpoints has rclpy's default QoS-event handlers, which would be half of the
+    waitables the executor goes through at every wake-up: the node looks at the graph at
+    each report instead (:mod:`tract_estimator.ros.topic_watch`), logs an endpoint of
+    another node that cannot match one of its own, and reports it in /diagnostics.
     """
+
+    QOS_EVENT_HANDLERS = False
 
     def __init__(self, *, node_name: str = NODE_NAME, namespace: str | None = None,
                  context: Context | None = None, cli_args: list[str] | None = None,
@@ -185,14 +192,8 @@ class TractEstimatorNode(TypedNode):
         native_callbacks = {InputName.ENGINE_TORQUE: self._raw_path.on_engine_torque,
                             InputName.GEAR: self._raw_path.on_gear,
                             InputName.WHEEL_SPEEDS: self._raw_path.on_wheel_speeds}
-        # Without rclpy's default QoS-event handlers (a log line when a subscriber asks for an
-        # incompatible QoS; reliable volatile keep-last suits every subscriber but a
-        # transient-local one): each handler is a waitable in every wait set the executor builds,
-        # about 7 us per wake-up for the two of a publisher (BENCHMARKS.md). The outputs keep
-        # theirs: a consumer of the cap with a mismatched QoS is told why it gets nothing.
-        self._diagnostics_pub = self.create_publisher(
-            DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS,
-            event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics',
+                                                      DIAGNOSTICS_QOS)
         # The standard qos_overrides.<topic>.subscription.{depth,history,reliability}
         # parameters let a deployment deepen the input queues without a code change.
         overrides = QoSOverridingOptions.with_default_policies()
@@ -214,6 +215,7 @@ class TractEstimatorNode(TypedNode):
             configuration.diagnostics_period_s, self._guarded('diagnostics', self._report))
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        self._topic_watch = TopicWatch(self)
         self._name_checks_left = NAME_CHECKS
         self._name_timer = self.create_timer(
             NAME_CHECK_PERIOD_S, self._guarded('name check', self._check_same_name),
@@ -312,10 +314,14 @@ class TractEstimatorNode(TypedNode):
         # Once per report, in case the clock was switched other than by a parameter update
         # this node saw (the receipt clock reads the system time directly unless on sim time).
         self._receipt_clock.follow(self._sim_time())
+        for mismatch in self._topic_watch.check():
+            self.get_logger().warning(mismatch.log_line())
+        incompatible = [mismatch.text() for mismatch in self._topic_watch.current]
         now_ns = self._now_ns()
         with self._lock:
             status = self._diagnostics.report(self._estimator.stats, now_ns,
-                                              stamp_clock=self._estimator.clock)
+                                              stamp_clock=self._estimator.clock,
+                                              incompatible=incompatible)
         header = Header(stamp=self.get_clock().now().to_msg())
         self._diagnostics_pub.publish(DiagnosticArray(header=header, status=[status]))
 
