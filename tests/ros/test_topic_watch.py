@@ -148,7 +148,12 @@ def test_a_publisher_of_another_type_is_found_once(
         imu = Node('imu', context=other)
         imu.create_publisher(Float64, '/wheel_speeds', qos_profile_sensor_data)
         new: list[Mismatch] = []
-        assert wait_until(lambda: bool(new.extend(watch.check()) or new), 10.0)
+
+        def found() -> bool:
+            new.extend(watch.check())
+            return bool(new)
+
+        assert wait_until(found, 10.0)
         [mismatch] = new
         assert mismatch.text() == ('/wheel_speeds: publisher of /imu cannot match (type '
                                    'std_msgs/msg/Float64, not tract_estimator_msgs/msg/'
