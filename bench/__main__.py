@@ -92,10 +92,12 @@ def run(sections: Sequence[str], *, quick: bool, build_dir: Path) -> list[Row]:
     if 'profile' in sections:
         count = 300 if quick else 5000
         warmup = 100 if quick else 500
-        _log(f'profile: the relay, then the node, in process at 1 kHz, {count} wheel speeds ...')
+        _log(f'profile: the relay, the node, the lean relay, in process at 1 kHz, {count} '
+             'wheel speeds ...')
         relay = node_profile.run_in_child(1000.0, count, warmup=warmup, target='relay')
         node = node_profile.run_in_child(1000.0, count, warmup=warmup)
-        rows += node_profile.rows(node, relay)
+        lean = node_profile.run_in_child(1000.0, count, warmup=warmup, target='lean')
+        rows += node_profile.rows(node, relay, lean)
     return rows
 
 

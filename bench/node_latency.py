@@ -25,6 +25,11 @@ meanwhile (other processes, a neighbour's load, frequency changes) falls on both
 of on whichever ran during it. Each target's slices are pooled into one window per rate (its
 percentiles, drops and CPU over the slices' time). Ratios are node over relay within one
 repeat; the table gives their median over the repeats and their range.
+
+The relay is a bare rclpy node, with rclpy's default QoS-event handlers on its endpoints; the
+node has none (``docs/node.md``), which is most of what it saves. At 1 kHz a third target
+takes its turn in the slices, the relay with the node's wait set (``bench.relay --lean``): the
+rows against it show what the node's own work costs (no target).
 """
 
 from __future__ import annotations
@@ -50,7 +55,7 @@ P99_TARGET = 1.10
 """Target: the node's p99 latency at most this factor of the relay's (both rates)."""
 CPU_TARGET = 1.20
 """Target: the node's CPU use at 1 kHz at most this factor of the relay's."""
-DOMAINS = {'relay': 88, 'node': 89}
+DOMAINS = {'relay': 88, 'node': 89, 'lean': 87}
 """ROS domain of each target (and of the bench process while it measures it)."""
 FRAME_ID = 'base_link'
 NAMESPACE = f'/bench_{os.getpid()}'
@@ -108,10 +113,11 @@ class TargetResult:
 
 @dataclass(frozen=True, slots=True)
 class Repeat:
-    """One repeat: the relay and the node measured one after the other."""
+    """One repeat: the relay and the node in alternating slices; the lean relay at 1 kHz."""
 
     relay: TargetResult
     node: TargetResult
+    lean: Window | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -158,7 +164,9 @@ def _cpu_ticks(pid: int) -> int:
 
 
 def _command(name: str, params_path: Path, cores: frozenset[int] | None) -> list[str]:
-    if name == 'relay' and BASELINE_TREE is None:
+    if name == 'lean':
+        command = [sys.executable, '-m', 'bench.relay', '--lean', '--ros-args']
+    elif name == 'relay' and BASELINE_TREE is None:
         command = [sys.executable, '-m', 'bench.relay', '--ros-args']
     else:
         command = [sys.executable, '-m', 'tract_estimator.ros.node', '--executor', 'single',
@@ -390,22 +398,26 @@ class _Pooled:
 def measure_repeat(params_path: Path, *, slow_count: int, fast_count: int, pinned: Pinning,
                    node_first: bool = False, slices: int = SLICES, slow_hz: float = 100.0,
                    fast_hz: float = 1000.0) -> Repeat:
-    """Both targets running, measured in alternating slices at each rate (see the module)."""
+    """The targets running, measured in alternating slices at each rate (see the module)."""
     with _running('relay', params_path, pinned) as relay, \
-            _running('node', params_path, pinned) as node:
-        targets = (node, relay) if node_first else (relay, node)
-        windows: dict[str, list[Window]] = {'relay': [], 'node': []}
-        for rate_hz, count in ((slow_hz, slow_count), (fast_hz, fast_count)):
-            pooled = {'relay': _Pooled(), 'node': _Pooled()}
+            _running('node', params_path, pinned) as node, \
+            _running('lean', params_path, pinned) as lean:
+        pair = (node, relay) if node_first else (relay, node)
+        windows: dict[str, list[Window]] = {'relay': [], 'node': [], 'lean': []}
+        for rate_hz, count, targets in ((slow_hz, slow_count, pair),
+                                        (fast_hz, fast_count, (*pair, lean))):
+            pooled = {target.name: _Pooled() for target in targets}
             sizes = [count // slices + (1 if index < count % slices else 0)
                      for index in range(slices)]
             for index, size in enumerate(sizes):
-                for target in (targets if index % 2 == 0 else targets[::-1]):
+                # Each target first, second, ... in turn (two: alternating).
+                shift = index % len(targets)
+                for target in targets[shift:] + targets[:shift]:
                     pooled[target.name].add_slice(target, rate_hz, size)
             for name, pool in pooled.items():
                 windows[name].append(pool.window(rate_hz))
     return Repeat(relay=TargetResult('relay', *windows['relay']),
-                  node=TargetResult('node', *windows['node']))
+                  node=TargetResult('node', *windows['node']), lean=windows['lean'][0])
 
 
 def measure(params_path: Path, *, slow_count: int = 5000, fast_count: int = 5000,
@@ -440,10 +452,15 @@ def _paired_row(name: str, repeats: Sequence[Repeat], value: Callable[[TargetRes
     """Median node and relay figures, median and range of the per-repeat ratios."""
     node = [value(repeat.node) for repeat in repeats]
     relay = [value(repeat.relay) for repeat in repeats]
-    ratios = [_ratio(a, b) for a, b in zip(node, relay, strict=True)]
+    return _ratio_row(name, node, relay, 'relay', unit_format, target)
+
+
+def _ratio_row(name: str, node: Sequence[float], baseline_values: Sequence[float],
+               baseline_name: str, unit_format: str, target: float | None = None) -> Row:
+    ratios = [_ratio(a, b) for a, b in zip(node, baseline_values, strict=True)]
     ratio = statistics.median(ratios)
     measured = format(statistics.median(node), unit_format)
-    baseline = f'{format(statistics.median(relay), unit_format)} (relay)'
+    baseline = f'{format(statistics.median(baseline_values), unit_format)} ({baseline_name})'
     if target is None:
         return Row(name, measured, baseline, ratio, spread=_spread(ratios))
     return Row(name, measured, baseline, ratio, f'<= {target:.2f}x', ratio <= target,
@@ -492,6 +509,18 @@ def rows(repeats: Sequence[Repeat]) -> list[Row]:
                           ', '.join(map(str, node_drops)),
                           f'{", ".join(map(str, relay_drops))} (relay)', float('nan'),
                           'none dropped', max(node_drops) == 0))
+    leans = [repeat.lean for repeat in repeats if repeat.lean is not None]
+    if len(leans) == len(repeats):
+        node_fast = [repeat.node.fast for repeat in repeats]
+        for label, fraction in (('p50', 0.50), ('p99', 0.99)):
+            result.append(_ratio_row(
+                f'node: latency 1 kHz {label}, against the relay with the node\'s wait set '
+                '[us]', [window.percentile(fraction) for window in node_fast],
+                [window.percentile(fraction) for window in leans], 'lean relay', ',.0f'))
+        result.append(_ratio_row(
+            'node: CPU at 1 kHz, against the relay with the node\'s wait set [% of one core]',
+            [window.cpu_pct for window in node_fast], [window.cpu_pct for window in leans],
+            'lean relay', '.1f'))
     return result
 
 
@@ -501,7 +530,11 @@ def summary_lines(repeats: Sequence[Repeat]) -> list[str]:
             f'{window.received}, p50 {window.percentile(0.5):.0f} us, p99 '
             f'{window.percentile(0.99):.0f} us, CPU {window.cpu_pct:.1f} %'
             for repeat in repeats for result in (repeat.relay, repeat.node)
-            for window in (result.slow, result.fast)]
+            for window in (result.slow, result.fast)] + [
+        f'lean relay: {window.rate_hz:g} Hz sent {window.sent}, received {window.received}, '
+        f'p50 {window.percentile(0.5):.0f} us, p99 {window.percentile(0.99):.0f} us, CPU '
+        f'{window.cpu_pct:.1f} %' for repeat in repeats
+        for window in ([repeat.lean] if repeat.lean is not None else [])]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -208,6 +208,10 @@ def _target(name: str) -> Any:
         from bench.relay import Relay
 
         return Relay()
+    if name == 'lean':
+        from bench.relay import LeanRelay
+
+        return LeanRelay()
     from tract_estimator.ros.node import TractEstimatorNode
 
     return TractEstimatorNode()
@@ -352,8 +356,11 @@ def per_call_us(result: Profile, stage: str) -> float:
     return result.per_step_us[stage] / calls if calls else float('nan')
 
 
-def rows(node: Profile, relay: Profile) -> list[Row]:
-    """The node's breakdown against the relay's, stage by stage, as rows of the bench table."""
+def rows(node: Profile, relay: Profile, lean: Profile | None = None) -> list[Row]:
+    """The node's breakdown against the relay's, stage by stage, as rows of the bench table.
+
+    ``lean``: the relay with the node's wait set (``bench.relay --lean``), for one more row.
+    """
     rate = node.rate_hz
     label = f'{rate / 1000:g} kHz' if rate >= 1000 else f'{rate:g} Hz'
     relay_stages = {name: value for name, value, _ in breakdown(relay)}
@@ -370,6 +377,12 @@ def rows(node: Profile, relay: Profile) -> list[Row]:
             f'profile {label}: Estimator.on_wheel_speeds in the node [us per call]',
             f'{estimator:.1f}', f'{total:.1f} (node spin thread per step)',
             estimator / total if total > 0 else float('nan')))
+    if lean is not None:
+        lean_total = lean.thread_cpu_us - lean.timing_us
+        table.append(Row(
+            f'profile {label}: spin thread CPU, total, against the relay with the node\'s '
+            'wait set [us per step]', f'{total:.1f}', f'{lean_total:.1f} (lean relay)',
+            total / lean_total if lean_total > 0 else float('nan')))
     return table
 
 
@@ -483,8 +496,9 @@ def main(argv: list[str] | None = None) -> int:
                         help='wheel-speed messages before the measurement starts')
     parser.add_argument('--json', action='store_true',
                         help='print each profile as one line of JSON instead of a table')
-    parser.add_argument('--target', choices=('node', 'relay'), default='node',
-                        help='what to profile: the node (default) or the bench relay')
+    parser.add_argument('--target', choices=('node', 'relay', 'lean'), default='node',
+                        help='what to profile: the node (default), the bench relay, or '
+                             'the relay with the node\'s wait set (lean)')
     parser.add_argument('--sender', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--namespace', default='', help=argparse.SUPPRESS)
     options = parser.parse_args(argv)

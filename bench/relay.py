@@ -8,11 +8,17 @@ the same type and the same size in bytes as the node's: the wheel speeds' header
 frame id) followed by the output's fields as zeros, spliced from bytes prepared per frame id
 length. ``engine_torque`` and ``gear`` are taken and dropped. What the node does beyond this
 (decoding, the estimator, encoding, diagnostics) is what the benchmark's ratios show.
+
+It is a bare rclpy node: its publishers and subscriptions have rclpy's default QoS-event
+handlers, which the node does without (``docs/node.md``). ``--lean`` (:class:`LeanRelay`) gives
+the relay the node's wait set instead, so that the benchmark can also show what the node's
+own work costs against the same wait set.
 """
 
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -23,7 +29,11 @@ from tract_estimator_msgs.msg import EngineTorque, GearState, WheelSpeeds
 from tract_estimator.messages.cdr import encode
 from tract_estimator.messages.outputs import OUTPUTS
 from tract_estimator.ros.conversions import OUTPUT_MESSAGE_TYPES
+from tract_estimator.ros.node_base import TypedNode
 from tract_estimator.ros.qos import INPUT_QOS, OUTPUT_QOS
+
+if TYPE_CHECKING:
+    from rclpy.context import Context
 
 _HEADER_FIXED = 16
 """Encapsulation, ``sec``, ``nanosec`` and the frame id's length [bytes]."""
@@ -40,12 +50,12 @@ def _tails(frame_id_size: int) -> list[bytes]:
     return tails
 
 
-class Relay(Node):
+class Relay(TypedNode):
     """wheel_speeds in, every output topic out with the header copied; the rest dropped."""
 
-    def __init__(self) -> None:
-        """Create the subscriptions and the publishers."""
-        super().__init__('bench_relay')
+    def __init__(self, context: Context | None = None) -> None:
+        """Create the subscriptions and the publishers (in ``context``: rclpy's default)."""
+        super().__init__('bench_relay', context=context)
         self._output_publishers = [self.create_publisher(OUTPUT_MESSAGE_TYPES[output.type_name],
                                                   output.topic, OUTPUT_QOS).publish
                             for output in OUTPUTS]
@@ -70,10 +80,18 @@ class Relay(Node):
             publish(header + tail)
 
 
+class LeanRelay(Relay):
+    """The relay with the node's wait set: no QoS-event handler on any endpoint."""
+
+    QOS_EVENT_HANDLERS = False
+
+
 def main() -> int:
-    """Spin the relay until SIGINT."""
+    """Spin the relay (``--lean``: :class:`LeanRelay`) until SIGINT."""
     rclpy.init(args=sys.argv)
-    node = Relay()
+    lean = '--lean' in sys.argv[1:sys.argv.index('--ros-args') if '--ros-args' in sys.argv
+                                else len(sys.argv)]
+    node = LeanRelay() if lean else Relay()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from bench.relay import _tails
+from tests.ros.harness import RWD_CONFIG, Ros
 from tract_estimator.core.friction import FrictionSource
 from tract_estimator.messages.cdr import encode_wheel_quad
 from tract_estimator.messages.outputs import OUTPUTS, OutputEncoder
@@ -29,3 +30,21 @@ def test_relay_sends_the_nodes_sizes_with_the_input_header(frame_id: str) -> Non
     assert [len(data) for data in relayed] == [len(data) for data in node]
     assert all(data[:len(header)] == item[:len(header)]
                for data, item in zip(relayed, node, strict=True))
+
+
+def test_the_lean_relay_has_the_nodes_wait_set(ros: Ros) -> None:
+    """The relay keeps rclpy's QoS-event handlers; the lean relay, as the node, has none."""
+    from bench.relay import LeanRelay, Relay
+    from tract_estimator.ros.node import TractEstimatorNode
+
+    ros.init(['test', '--ros-args', '--params-file', str(RWD_CONFIG)])
+    relay, lean = Relay(ros.context), LeanRelay(ros.context)
+    node = TractEstimatorNode(context=ros.context)
+    try:
+        assert len(list(relay.waitables)) == 2 * (len(list(relay.publishers))
+                                                  + len(list(relay.subscriptions)))
+        assert list(lean.waitables) == list(node.waitables) == []
+        assert len(list(lean.subscriptions)) == len(list(node.subscriptions))
+    finally:
+        for target in (relay, lean, node):
+            target.destroy_node()
