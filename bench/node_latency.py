@@ -61,8 +61,12 @@ FRAME_ID = 'base_link'
 NAMESPACE = f'/bench_{os.getpid()}'
 """Namespace of the target's topics: other processes on this machine that happen to use the
 same ROS domain (test suites use 1..101) neither feed the target nor answer the probe."""
-SLICES = 50
-"""Turns per rate and target in a repeat (each sends count / SLICES wheel speeds)."""
+SLICES = 500
+"""Turns per rate and target in a repeat (each sends count / SLICES wheel speeds: 10 of the
+5000, 10 ms at 1 kHz). The machine's disturbances (stalls of several milliseconds, in clusters
+of tens to hundreds of milliseconds) last longer than a turn, so each falls on every target
+alike: with 50 turns of 100 the 1 kHz p99 ratio of one run spread 0.63-9.9x over its three
+repeats, with 500 of 10 0.94-1.05x (``BENCHMARKS.md``)."""
 _CLOCK_TICKS_PER_S = os.sysconf('SC_CLK_TCK')
 _STARTUP_TIMEOUT_S = 30.0
 _STAMP = struct.Struct('<iI')
