@@ -6,11 +6,15 @@ report. Level, in order of precedence:
 * ERROR: a callback raised an unexpected exception since the last report;
 * STALE: no output published yet, or no wheel speeds received during the last period;
 * WARN: the latest output is STALE or INVALID, an input was rejected since the last report,
-  a negative traction margin (beyond the limit) was seen since the last report, time went
+  a negative traction margin (beyond the limit) was seen since the last report, or time went
   back since the last report (the node clock, or the wheel-speed stamps: a ``/clock`` reset, a
-  bag played with ``--loop``), or another node has an endpoint on one of the node's topics
-  that cannot match (type or QoS: :mod:`tract_estimator.ros.topic_watch`);
+  bag played with ``--loop``);
 * OK.
+
+The endpoints of other nodes that cannot match one of the node's (type or QoS:
+:mod:`tract_estimator.ros.topic_watch`) are listed under ``incompatible endpoints``; they leave
+the level alone (they are about other nodes, not the estimate: a supervisor that derates on
+WARN should not derate for a misconfigured ``ros2 topic echo``).
 
 Rates and ages are measured on the node clock (sim time when ``use_sim_time``) at receipt;
 the estimator's own timeouts use the messages' stamps.
@@ -93,12 +97,13 @@ class TractionDiagnostics:
 
     def report(self, stats: Mapping[InputName, InputStats], now_ns: int, *,
                stamp_clock: StampClock | None = None,
-               incompatible: Sequence[str] = ()) -> DiagnosticStatus:
+               incompatible: Sequence[str] | None = ()) -> DiagnosticStatus:
         """Build the status for the period ending at ``now_ns`` [ns] and start a new period.
 
         ``stamp_clock`` is the estimator's (its jumps of the wheel-speed stamps are reported);
         ``incompatible``, the endpoints of other nodes that cannot match one of the node's
-        (:meth:`tract_estimator.ros.topic_watch.Mismatch.text`), found at this report.
+        (:meth:`tract_estimator.ros.topic_watch.Mismatch.text`), found at this report; None if
+        the node could not look.
         """
         if now_ns < self.period_start_ns:  # the clock went back with no input since
             self.on_clock_jump((self.period_start_ns - now_ns) / _NS_PER_S, now_ns)
@@ -112,8 +117,7 @@ class TractionDiagnostics:
             jumps.append(f'the node clock went back {self.last_clock_jump_s:.3f} s')
         if stamp_clock is not None and stamp_jumps > self._stamp_jumps_at_report:
             jumps.append(f'the {stamp_clock.last_jump}: inputs stamped after it dropped')
-        level, message = self._level(rejected_since, errors_since, stats,
-                                     [*jumps, *incompatible])
+        level, message = self._level(rejected_since, errors_since, stats, jumps)
         values: list[KeyValue] = []
         for name in InputName:
             activity, input_stats = self.activity[name], stats[name]
@@ -147,7 +151,8 @@ class TractionDiagnostics:
             KeyValue(key='node clock jumps back', value=str(self.clock_jumps)),
             KeyValue(key='wheel_speeds stamp jumps back', value=str(stamp_jumps)),
             KeyValue(key='incompatible endpoints',
-                     value='; '.join(incompatible) if incompatible else 'none'),
+                     value=('unavailable (the graph could not be read: see the log)'
+                            if incompatible is None else '; '.join(incompatible) or 'none')),
         ]
         self._start_period(stats, now_ns)
         self._clock_jumps_at_report = self.clock_jumps
@@ -156,7 +161,7 @@ class TractionDiagnostics:
                                 hardware_id=self.hardware_id, values=values)
 
     def _level(self, rejected_since: Mapping[InputName, int], errors_since: int,
-               stats: Mapping[InputName, InputStats], warned: list[str]) -> tuple[bytes, str]:
+               stats: Mapping[InputName, InputStats], jumps: list[str]) -> tuple[bytes, str]:
         phrases: list[str] = []
         if errors_since:
             phrases.append(f'{errors_since} callback error(s)')
@@ -176,7 +181,7 @@ class TractionDiagnostics:
         if self.outputs.min_margin < 0.0:
             warnings.append(f'beyond the traction limit (minimum margin '
                             f'{self.outputs.min_margin:.3f})')
-        warnings.extend(warned)
+        warnings.extend(jumps)
         phrases += warnings
         if errors_since:
             level = DiagnosticStatus.ERROR

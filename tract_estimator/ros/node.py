@@ -123,10 +123,10 @@ class TractEstimatorNode(TypedNode):
     Construction raises :class:`ConfigurationError` (after destroying the node) when the
     parameters it was given cannot describe a vehicle; every problem is listed.
 
-    None of its endpoints has rclpy's default QoS-event handlers, which would be half of the
-    waitables the executor goes through at every wake-up: the node looks at the graph at
-    each report instead (:mod:`tract_estimator.ros.topic_watch`), logs an endpoint of
-    another node that cannot match one of its own, and reports it in /diagnostics.
+    None of its endpoints has rclpy's default QoS-event handlers, waitables the executor goes
+    through at every wake-up: the node looks at the graph at each report instead
+    (:mod:`tract_estimator.ros.topic_watch`), logs an endpoint of another node that cannot
+    match one of its own, and lists it in /diagnostics.
     """
 
     QOS_EVENT_HANDLERS = False
@@ -314,9 +314,7 @@ class TractEstimatorNode(TypedNode):
         # Once per report, in case the clock was switched other than by a parameter update
         # this node saw (the receipt clock reads the system time directly unless on sim time).
         self._receipt_clock.follow(self._sim_time())
-        for mismatch in self._topic_watch.check():
-            self.get_logger().warning(mismatch.log_line())
-        incompatible = [mismatch.text() for mismatch in self._topic_watch.current]
+        incompatible = self._watch_topics()
         now_ns = self._now_ns()
         with self._lock:
             status = self._diagnostics.report(self._estimator.stats, now_ns,
@@ -324,6 +322,22 @@ class TractEstimatorNode(TypedNode):
                                               incompatible=incompatible)
         header = Header(stamp=self.get_clock().now().to_msg())
         self._diagnostics_pub.publish(DiagnosticArray(header=header, status=[status]))
+
+    def _watch_topics(self) -> list[str] | None:
+        """Look at the graph (log what is new); the mismatches now, None if the look failed.
+
+        A failed look (an rmw without graph counts, a context shutting down) is logged and
+        reported as such; the report goes out all the same.
+        """
+        try:
+            for mismatch in self._topic_watch.check():
+                self.get_logger().warning(mismatch.log_line())
+        except Exception as err:  # noqa: BLE001 -- the report must go out without it
+            self.get_logger().warning(
+                f'could not look for incompatible endpoints on the node\'s topics: {err!r}',
+                throttle_duration_sec=ERROR_LOG_THROTTLE_S)
+            return None
+        return [mismatch.text() for mismatch in self._topic_watch.current]
 
     def _validate_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Accept an update only if the whole resulting configuration is valid."""

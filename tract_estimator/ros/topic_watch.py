@@ -14,8 +14,11 @@ graph instead, at each ``/diagnostics`` report (:class:`TopicWatch`):
   :func:`rclpy.qos.qos_check_compatible` calls an error (an endpoint just discovered but not
   yet matched is neither, and is not reported).
 
-What it finds goes into the report (WARN, key ``incompatible endpoints``) while it lasts, and
-is logged once when it appears, in rclpy's words.
+What it finds goes into the report (key ``incompatible endpoints``, which leaves the traction
+status's level alone: it is about other nodes, not the estimate) while it lasts, and is logged
+once when it appears, in rclpy's words. Not seen: an endpoint whose node the graph never
+names (a DDS application that is no ROS node), and a topic remapped in a chain (``a:=b`` and
+``b:=c``: rclpy's graph queries remap the remapped name again).
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from rclpy.qos import QoSCompatibility, qos_check_compatible
+from rclpy.qos import QoSCompatibility, QoSProfile, qos_check_compatible
 
 if TYPE_CHECKING:
     from rclpy.node import Node
@@ -35,6 +38,12 @@ __all__ = ['Mismatch', 'TopicWatch', 'mismatches', 'type_name']
 UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
 """What the graph names the node of an endpoint discovered before its node's own information
 (rmw_dds_common): such an endpoint is looked at again at the next check."""
+
+GRACE_CHECKS = 3
+"""A mismatch missing from up to this many checks in a row (discovery still settling, its node
+not yet named) and then back is the same mismatch: logged once, not again."""
+
+_Key = tuple[str, tuple[int, ...], str]
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,31 +91,44 @@ def _qualified(namespace: str, name: str) -> str:
     return f'{namespace.rstrip("/")}/{name}'
 
 
-def mismatches(topic: str, ours: TopicEndpointInfo, ours_publishes: bool,
-               theirs: Iterable[TopicEndpointInfo]) -> list[Mismatch]:
-    """The endpoints of ``theirs`` that can never match ``ours`` (as the graph shows both).
+def _qos_error(publisher: QoSProfile, subscription: QoSProfile) -> str | None:
+    """The reasons rmw gives why the two cannot match; None if they can or it cannot tell."""
+    compatibility, reason = qos_check_compatible(publisher, subscription)
+    if compatibility != QoSCompatibility.ERROR:
+        return None
+    return '; '.join(part.strip().removeprefix('ERROR: ') for part in reason.split(';')
+                     if part.strip().startswith('ERROR'))
 
-    ``ours_publishes``: ``ours`` is a publisher and ``theirs`` are subscriptions, or the
-    reverse. A QoS whose compatibility rmw cannot tell (a ``WARNING``) is not a mismatch, nor
-    an endpoint whose node the graph does not know yet.
+
+def mismatches(topic: str, ours: Sequence[TopicEndpointInfo], ours_publishes: bool,
+               theirs: Iterable[TopicEndpointInfo]) -> list[Mismatch]:
+    """The endpoints of ``theirs`` that can match none of ``ours`` (as the graph shows them).
+
+    ``ours``: the node's endpoint on ``topic``, as the graph lists it under the node's name;
+    several if another node has the same name (which the node warns about at start): then an
+    endpoint is a mismatch only if it can match none of them. ``ours_publishes``: ``ours`` are
+    publishers and ``theirs`` subscriptions, or the reverse. A QoS whose compatibility rmw
+    cannot tell (a ``WARNING``) is not a mismatch, nor an endpoint whose node the graph does not
+    name yet.
     """
     kind = 'subscription' if ours_publishes else 'publisher'
     found = []
     for info in theirs:
-        if info.node_name == UNKNOWN_NODE_NAME:
+        if info.node_name == UNKNOWN_NODE_NAME or not ours:
             continue
-        node = _qualified(info.node_namespace, info.node_name)
-        gid = tuple(info.endpoint_gid)
-        if info.topic_type != ours.topic_type:
-            found.append(Mismatch(topic, node, kind,
-                                  f'type {info.topic_type}, not {ours.topic_type}', gid))
-            continue
-        publisher, subscription = ((ours, info) if ours_publishes else (info, ours))
-        compatibility, reason = qos_check_compatible(publisher.qos_profile,
-                                                     subscription.qos_profile)
-        if compatibility == QoSCompatibility.ERROR:
-            reasons = [part.removeprefix('ERROR: ') for part in reason.split(';') if part]
-            found.append(Mismatch(topic, node, kind, 'QoS: ' + '; '.join(reasons), gid))
+        reasons = []
+        for own in ours:
+            if info.topic_type != own.topic_type:
+                reasons.append(f'type {info.topic_type}, not {own.topic_type}')
+                continue
+            publisher, subscription = (own, info) if ours_publishes else (info, own)
+            error = _qos_error(publisher.qos_profile, subscription.qos_profile)
+            if error is None:
+                break  # it can match this one
+            reasons.append(f'QoS: {error}')
+        else:
+            found.append(Mismatch(topic, _qualified(info.node_namespace, info.node_name), kind,
+                                  reasons[0], tuple(info.endpoint_gid)))
     return found
 
 
@@ -129,7 +151,9 @@ class TopicWatch:
     def __init__(self, node: Node) -> None:
         """Nothing found yet."""
         self._node = node
-        self._current: dict[tuple[str, tuple[int, ...], str], Mismatch] = {}
+        self._current: dict[_Key, Mismatch] = {}
+        self._last_seen: dict[_Key, int] = {}
+        self._checks = 0
 
     @property
     def current(self) -> list[Mismatch]:
@@ -137,12 +161,22 @@ class TopicWatch:
         return list(self._current.values())
 
     def check(self) -> list[Mismatch]:
-        """Look at the graph now; the mismatches that were not there at the last check."""
-        found: dict[tuple[str, tuple[int, ...], str], Mismatch] = {}
+        """Look at the graph now; the mismatches not seen in the last :data:`GRACE_CHECKS`.
+
+        The node calls it from its report, in its default (mutually exclusive) callback group:
+        never at the same time as rclpy's TimeSource creating or destroying ``/clock``.
+        """
+        self._checks += 1
+        found: dict[_Key, Mismatch] = {}
         for endpoint in self._endpoints():
             for mismatch in self._check(endpoint):
                 found[(mismatch.topic, mismatch.gid, mismatch.reason)] = mismatch
-        new = [mismatch for key, mismatch in found.items() if key not in self._current]
+        new = [mismatch for key, mismatch in found.items()
+               if self._checks - self._last_seen.get(key, -GRACE_CHECKS - 1) > GRACE_CHECKS + 1]
+        for key in found:
+            self._last_seen[key] = self._checks
+        self._last_seen = {key: seen for key, seen in self._last_seen.items()
+                           if self._checks - seen <= GRACE_CHECKS + 1}
         self._current = found
         return new
 
@@ -176,5 +210,5 @@ class TopicWatch:
             return []
         other_side = (node.get_subscriptions_info_by_topic(topic) if endpoint.publishes
                       else node.get_publishers_info_by_topic(topic))
-        return mismatches(topic, ours[0], endpoint.publishes,
+        return mismatches(topic, ours, endpoint.publishes,
                           [info for info in other_side if not own(info)])
