@@ -20,21 +20,23 @@ A repeat starts the relay and the node, each in its own process and ROS domain (
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, under a namespace of the run, :data:`NAMESPACE`),
 both pinned to the same core and both kept running through the repeat, and measures them in
 turns: each rate's messages are sent in :data:`SLICES` slices per target, relay and node
-alternating (the first of each pair alternating too), so that whatever the shared machine does
-meanwhile (other processes, a neighbour's load, frequency changes) falls on both alike instead
-of on whichever ran during it. Each target's slices are pooled into one window per rate (its
+alternating (with the lean relay at 1 kHz: every order of the three in turn), so that whatever
+the shared machine does meanwhile (other processes, a neighbour's load, frequency changes)
+falls on all alike instead of on whichever ran during it. Each target's slices are pooled into one window per rate (its
 percentiles, drops and CPU over the slices' time). Ratios are node over relay within one
 repeat; the table gives their median over the repeats and their range.
 
 The relay is a bare rclpy node, with rclpy's default QoS-event handlers on its endpoints; the
 node has none (``docs/node.md``), which is most of what it saves. At 1 kHz a third target
-takes its turn in the slices, the relay with the node's wait set (``bench.relay --lean``): the
-rows against it show what the node's own work costs (no target).
+takes its turn in the slices, the lean relay (``bench.relay --lean``: the relay without them,
+as the node; it has no report timer): the rows against it show what the node's own work
+costs (no target).
 """
 
 from __future__ import annotations
 
 import functools
+import itertools
 import os
 import shutil
 import signal
@@ -413,10 +415,11 @@ def measure_repeat(params_path: Path, *, slow_count: int, fast_count: int, pinne
             pooled = {target.name: _Pooled() for target in targets}
             sizes = [count // slices + (1 if index < count % slices else 0)
                      for index in range(slices)]
+            # Every order of the targets in turn (two: alternating), so that each follows
+            # each other as often (they share a core).
+            orders = list(itertools.permutations(targets))
             for index, size in enumerate(sizes):
-                # Each target first, second, ... in turn (two: alternating).
-                shift = index % len(targets)
-                for target in targets[shift:] + targets[:shift]:
+                for target in orders[index % len(orders)]:
                     pooled[target.name].add_slice(target, rate_hz, size)
             for name, pool in pooled.items():
                 windows[name].append(pool.window(rate_hz))
@@ -518,11 +521,11 @@ def rows(repeats: Sequence[Repeat]) -> list[Row]:
         node_fast = [repeat.node.fast for repeat in repeats]
         for label, fraction in (('p50', 0.50), ('p99', 0.99)):
             result.append(_ratio_row(
-                f'node: latency 1 kHz {label}, against the relay with the node\'s wait set '
+                f'node: latency 1 kHz {label}, against the lean relay '
                 '[us]', [window.percentile(fraction) for window in node_fast],
                 [window.percentile(fraction) for window in leans], 'lean relay', ',.0f'))
         result.append(_ratio_row(
-            'node: CPU at 1 kHz, against the relay with the node\'s wait set [% of one core]',
+            'node: CPU at 1 kHz, against the lean relay [% of one core]',
             [window.cpu_pct for window in node_fast], [window.cpu_pct for window in leans],
             'lean relay', '.1f'))
     return result

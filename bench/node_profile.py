@@ -359,7 +359,7 @@ def per_call_us(result: Profile, stage: str) -> float:
 def rows(node: Profile, relay: Profile, lean: Profile | None = None) -> list[Row]:
     """The node's breakdown against the relay's, stage by stage, as rows of the bench table.
 
-    ``lean``: the relay with the node's wait set (``bench.relay --lean``), for one more row.
+    ``lean``: the relay without QoS-event handlers (``bench.relay --lean``), for one more row.
     """
     rate = node.rate_hz
     label = f'{rate / 1000:g} kHz' if rate >= 1000 else f'{rate:g} Hz'
@@ -380,8 +380,8 @@ def rows(node: Profile, relay: Profile, lean: Profile | None = None) -> list[Row
     if lean is not None:
         lean_total = lean.thread_cpu_us - lean.timing_us
         table.append(Row(
-            f'profile {label}: spin thread CPU, total, against the relay with the node\'s '
-            'wait set [us per step]', f'{total:.1f}', f'{lean_total:.1f} (lean relay)',
+            f'profile {label}: spin thread CPU, total, against the lean relay [us per '
+            'step]', f'{total:.1f}', f'{lean_total:.1f} (lean relay)',
             total / lean_total if lean_total > 0 else float('nan')))
     return table
 
@@ -498,7 +498,7 @@ def main(argv: list[str] | None = None) -> int:
                         help='print each profile as one line of JSON instead of a table')
     parser.add_argument('--target', choices=('node', 'relay', 'lean'), default='node',
                         help='what to profile: the node (default), the bench relay, or '
-                             'the relay with the node\'s wait set (lean)')
+                             'the relay without QoS-event handlers (lean)')
     parser.add_argument('--sender', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--namespace', default='', help=argparse.SUPPRESS)
     options = parser.parse_args(argv)

@@ -10,9 +10,9 @@ length. ``engine_torque`` and ``gear`` are taken and dropped. What the node does
 (decoding, the estimator, encoding, diagnostics) is what the benchmark's ratios show.
 
 It is a bare rclpy node: its publishers and subscriptions have rclpy's default QoS-event
-handlers, which the node does without (``docs/node.md``). ``--lean`` (:class:`LeanRelay`) gives
-the relay the node's wait set instead, so that the benchmark can also show what the node's
-own work costs against the same wait set.
+handlers, which the node does without (``docs/node.md``). ``--lean`` (:class:`LeanRelay`) leaves
+them out as the node does, so that the benchmark can also show what the node's own work costs
+against a relay without them.
 """
 
 from __future__ import annotations
@@ -81,7 +81,7 @@ class Relay(TypedNode):
 
 
 class LeanRelay(Relay):
-    """The relay with the node's wait set: no QoS-event handler on any endpoint."""
+    """The relay without any QoS-event handler, as the node (no report timer, though)."""
 
     QOS_EVENT_HANDLERS = False
 

@@ -36,16 +36,16 @@ EXPECTED_ROWS = (
     'node: CPU at 1 kHz [% of one core]',
     'node: drops at 100 Hz',
     'node: drops at 1 kHz',
-    "node: latency 1 kHz p50, against the relay with the node's wait set [us]",
-    "node: latency 1 kHz p99, against the relay with the node's wait set [us]",
-    "node: CPU at 1 kHz, against the relay with the node's wait set",
+    "node: latency 1 kHz p50, against the lean relay [us]",
+    "node: latency 1 kHz p99, against the lean relay [us]",
+    "node: CPU at 1 kHz, against the lean relay",
     'profile 1 kHz: executor',
     'profile 1 kHz: rclpy take',
     "profile 1 kHz: node: the callbacks' own work",
     'profile 1 kHz: node: publish',
     'profile 1 kHz: spin thread CPU, total [',
     'profile 1 kHz: middleware threads',
-    "profile 1 kHz: spin thread CPU, total, against the relay with the node's wait set",
+    "profile 1 kHz: spin thread CPU, total, against the lean relay",
 )
 
 DETAIL_ROWS = (
