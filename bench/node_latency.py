@@ -22,9 +22,9 @@ both pinned to the same core and both kept running through the repeat, and measu
 turns: each rate's messages are sent in :data:`SLICES` slices per target, relay and node
 alternating (with the lean relay at 1 kHz: every order of the three in turn), so that whatever
 the shared machine does meanwhile (other processes, a neighbour's load, frequency changes)
-falls on all alike instead of on whichever ran during it. Each target's slices are pooled into one window per rate (its
-percentiles, drops and CPU over the slices' time). Ratios are node over relay within one
-repeat; the table gives their median over the repeats and their range.
+falls on all alike instead of on whichever ran during it. Each target's slices are pooled into
+one window per rate (its percentiles, drops and CPU over the slices' time). Ratios are node
+over relay within one repeat; the table gives their median over the repeats and their range.
 
 The relay is a bare rclpy node, with rclpy's default QoS-event handlers on its endpoints; the
 node has none (``docs/node.md``), which is most of what it saves. At 1 kHz a third target
