@@ -3,7 +3,7 @@
 rclpy gives every publisher and subscription two QoS-event handlers by default (incompatible
 QoS, incompatible type), which log a line when DDS discovers an endpoint it cannot match. Each
 is a waitable in every wait set the executor builds, ~9 us per handler and wake-up: for the
-node's eight endpoints, a third of its CPU at 1 kHz (``BENCHMARKS.md``). The node creates
+node's nine endpoints, a third of its CPU at 1 kHz (``BENCHMARKS.md``). The node creates
 none (:attr:`~tract_estimator.ros.node_base.TypedNode.QOS_EVENT_HANDLERS`) and looks at the ROS
 graph instead, at each ``/diagnostics`` report (:class:`TopicWatch`):
 
