@@ -32,7 +32,9 @@ class TypedNode(Node):
     default QoS-event handlers (a log line on an incompatible QoS or type). Each handler is a
     waitable in every wait set the executor builds (``BENCHMARKS.md``). False: none, for every
     endpoint of the node, those rclpy creates itself included (``/parameter_events``, and
-    ``/clock`` with ``use_sim_time``); callbacks given explicitly are kept."""
+    ``/clock`` with ``use_sim_time``). ``event_callbacks`` given explicitly are used as given
+    (with their own ``use_default_callbacks``, True unless set: rclpy's defaults then fill the
+    events they leave unset)."""
 
     def create_publisher(self, *arguments: Any, **options: Any) -> Publisher:
         """Create a publisher as rclpy does, with :attr:`QOS_EVENT_HANDLERS` applied."""
