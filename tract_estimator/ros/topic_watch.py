@@ -8,7 +8,7 @@ none (:attr:`~tract_estimator.ros.node_base.TypedNode.QOS_EVENT_HANDLERS`) and l
 graph instead, at each ``/diagnostics`` report (:class:`TopicWatch`):
 
 * per endpoint of the node, the number DDS matched it with against the number on the graph
-  (two counts, ~5 us): all matched, nothing more to do;
+  (two counts, ~10-15 us for both): all matched, nothing more to do;
 * otherwise, the other nodes' endpoints of the topic (``get_*_info_by_topic``) against the
   node's own as the graph shows it: another type, or a QoS that
   :func:`rclpy.qos.qos_check_compatible` calls an error (an endpoint just discovered but not
@@ -33,7 +33,8 @@ if TYPE_CHECKING:
     from rclpy.node import Node
     from rclpy.topic_endpoint_info import TopicEndpointInfo
 
-__all__ = ['Mismatch', 'TopicWatch', 'mismatches', 'type_name']
+__all__ = ['GRACE_CHECKS', 'UNKNOWN_NODE_NAME', 'Mismatch', 'TopicWatch', 'mismatches',
+           'type_name']
 
 UNKNOWN_NODE_NAME = '_NODE_NAME_UNKNOWN_'
 """What the graph names the node of an endpoint discovered before its node's own information
