@@ -459,7 +459,11 @@ def main(argv: list[str] | None = None) -> int:
         node_exit = process.stop()
         output = process.output_tail(2000)
         process.close()
+        # The spin thread ends before the node and the context go: a thread still in rclpy's
+        # wait at interpreter exit ended a run in "terminate called without an active
+        # exception" (after its report, exit status 134), as tests/ros/harness.py explains.
         executor.shutdown(timeout_sec=2.0)
+        spinner.join(timeout=5.0)
         soak.node.destroy_node()
         context.try_shutdown()
     warmup_s = min(120.0, 0.1 * arguments.duration_s)
