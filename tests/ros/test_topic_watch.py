@@ -80,7 +80,10 @@ def test_mismatches_by_type_and_qos_error_only() -> None:
     assert found[1].reason == f'type std_msgs/msg/Float64, not {CAP_TYPE}'
     assert found[0].text() == ('/torque_cap: subscription of /latched cannot match (QoS: '
                                'Volatile publisher and transient local subscription)')
-    assert 'requesting incompatible QoS' in found[0].log_line()
+    assert found[0].log_line() == (
+        "New subscription discovered on topic '/torque_cap' (/latched), requesting incompatible "
+        'QoS. No messages will be sent to it. QoS: Volatile publisher and transient local '
+        'subscription; listed in /diagnostics')
     # Our best-effort subscription takes from a reliable publisher: compatible.
     sensor = _info('tract_estimator', 'x/msg/Y',
                    _graph_qos(reliability=ReliabilityPolicy.BEST_EFFORT))

@@ -75,10 +75,10 @@ class Mismatch:
                    else 'No messages will be received from it')
         if self.reason.startswith('type '):
             return (f"Incompatible type on topic '{self.topic}' ({self.kind} of {self.node}, "
-                    f'{self.reason}): {receive.lower()}; counted in /diagnostics')
+                    f'{self.reason}): {receive.lower()}; listed in /diagnostics')
         offering = 'requesting' if self.kind == 'subscription' else 'offering'
         return (f"New {self.kind} discovered on topic '{self.topic}' ({self.node}), "
-                f'{offering} incompatible QoS. {receive}. {self.reason}; counted in '
+                f'{offering} incompatible QoS. {receive}. {self.reason}; listed in '
                 '/diagnostics')
 
 
