@@ -256,7 +256,7 @@ class _ReplayLoop:
                     if log is not None:
                         log.add_output(message.log_time_ns, record)
             elif channel.topic in truth.relative:
-                truth.take(message, None, summary, log)
+                truth.take(message, summary, log)
             self._write_diagnostics(writer, diagnostics_id)
         self._write_diagnostics(writer, diagnostics_id)
         self.interrupted = self.interrupted or copier.interrupted

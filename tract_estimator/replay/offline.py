@@ -362,22 +362,15 @@ class TruthReader:
         self.relative = {topic: relative for relative, topic in topics.items()}
         """Absolute topic -> relative truth name."""
 
-    def take(self, message: BagMessage, layout_codec: LayoutCodec | None,
-             summary: SummaryAccumulator, log: ReplayLog | None) -> None:
-        """Decode one truth message and record it.
+    def take(self, message: BagMessage, summary: SummaryAccumulator,
+             log: ReplayLog | None) -> None:
+        """Decode one truth message (the reader's general decoder) and record it.
 
-        With ``layout_codec`` (its channel's fixed layout), straight from its CDR bytes.
+        The offline replay reads its records in place instead (:meth:`take_record`).
         """
         relative = self.relative[message.channel.topic]
-        log_time = message.log_time_ns
-        if layout_codec is not None:
-            stamp_ns, _, values = layout_codec.decoded(message.data)
-            if stamp_ns >= 0:
-                self._add(relative, log_time, stamp_ns or log_time, values, summary, log,
-                          fixed=True)
-                return
         stamp, values = self._decode(message, relative)
-        self._add(relative, log_time, stamp, values, summary, log, fixed=False)
+        self._add(relative, message.log_time_ns, stamp, values, summary, log, fixed=False)
 
     def take_record(self, relative: str, batch: RecordBatch, position: int,
                     layout_codec: LayoutCodec | None, summary: SummaryAccumulator,
