@@ -15,8 +15,10 @@ catch ``Exception`` and re-raise it while the context still runs, rather than im
 
 from __future__ import annotations
 
+import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import TypeVar
 
 import rclpy.logging
@@ -52,6 +54,20 @@ def make_executor(kind: str = 'single') -> Executor:
     if kind == 'multi':
         return _MultiThreadedExecutor()
     return _SingleThreadedExecutor()
+
+
+@contextmanager
+def _stop_signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM held pending in this thread meanwhile (delivered on exit)."""
+    if not hasattr(signal, 'pthread_sigmask'):
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    before = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, before)
 
 
 def shutdown_context() -> None:
@@ -132,8 +148,12 @@ def run_node(build: Callable[[], NodeT], *, logger_name: str,
             raise
         shutdown_context()  # a stop signal shut the context down under the constructor
         return 0
-    executor = make_executor(executor_kind)
-    executor.add_node(node)
+    # A stop signal raised (KeyboardInterrupt) inside rclpy's constructors leaves a half-built
+    # guard condition whose __del__ prints a traceback: held back until the executor is whole,
+    # then it ends the start-up as any other (run_until_stopped).
+    with _stop_signals_held():
+        executor = make_executor(executor_kind)
+        executor.add_node(node)
     try:
         spin_until_stopped(executor)
     finally:
